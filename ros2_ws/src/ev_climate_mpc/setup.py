@@ -1,0 +1,24 @@
+from setuptools import find_packages, setup
+
+PACKAGE = "ev_climate_mpc"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=False,
+    maintainer="EV climate maintainers",
+    maintainer_email="maintainers@ev-climate.example.org",
+    description="Hierarchical NMPC and baseline climate controllers with their nodes.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "controller_node = ev_climate_mpc.controller_node:main",
+        ]
+    },
+)

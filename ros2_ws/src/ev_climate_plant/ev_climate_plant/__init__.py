@@ -1,0 +1,1 @@
+"""EV integrated thermal management plant: pure physics core and its ROS 2 node."""

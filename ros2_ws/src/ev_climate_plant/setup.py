@@ -1,0 +1,21 @@
+from setuptools import find_packages, setup
+
+PACKAGE = "ev_climate_plant"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    package_data={PACKAGE: ["data/*.csv", "data/*.md", "config/*.yaml"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=False,
+    maintainer="EV climate maintainers",
+    maintainer_email="maintainers@ev-climate.example.org",
+    description="EV thermal management plant model and simulator node.",
+    license="Apache-2.0",
+    entry_points={"console_scripts": ["plant_node = ev_climate_plant.plant_node:main"]},
+)

@@ -1,0 +1,21 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>ev_climate_tools</name>
+  <version>0.1.0</version>
+  <description>Case-study runner, rosbag2-layout MCAP recorder and replayer, bag recovery and analysis (metrics, figures, report).</description>
+  <maintainer email="maintainers@ev-climate.example.org">EV climate maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>ev_climate_msgs</exec_depend>
+  <exec_depend>ev_climate_plant</exec_depend>
+  <exec_depend>ev_climate_mpc</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,28 @@
+from setuptools import find_packages, setup
+
+PACKAGE = "ev_climate_tools"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=False,
+    maintainer="EV climate maintainers",
+    maintainer_email="maintainers@ev-climate.example.org",
+    description="Case-study runner, MCAP recorder/replayer, bag recovery and analysis.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "recorder = ev_climate_tools.recorder_node:main",
+            "replay = ev_climate_tools.replay:main",
+            "report = ev_climate_tools.report:main",
+            "recover_bag = ev_climate_tools.recover_bag:main",
+            "run_case_study = ev_climate_tools.case_study:main",
+        ]
+    },
+)
