@@ -1,0 +1,36 @@
+# Default scenario: the paper's case study (section IV) - a taxi in winter city traffic.
+# ev_climate_plant.config.Scenario; units: degC, s, kg/s, W/m^2.
+name: case_study_minus7c_udds_door4
+
+# Ambient and cold start: the paper's validation and case study run at -7 degC.
+ambient_temperature_c: -7.0
+initial:
+  # Every temperature left out starts at ambient (cold soak overnight).
+  soc: 0.8                     # assumption: a taxi starting its shift mostly charged
+
+setpoints:
+  cabin_c: 23.0                # the paper
+  battery_c: 20.0              # assumption: low end of the usual 15-35 degC operating window
+
+# Two EPA UDDS repetitions = 2738 s: the cabin warms up during the first ~20 min, the door
+# opens during the second repetition and more than 1000 s of recovery follow.
+drive_cycle:
+  name: udds
+  repetitions: 2
+# duration_s: defaults to cycle duration x repetitions (2738 s)
+
+# One passenger boards at the rear right (section 4) during the UDDS stop 125-163 s of the
+# second repetition (t = 1494-1532 s, vehicle at standstill for the whole opening).
+door_events:
+  - time_s: 1496.0
+    duration_s: 30.0
+    section: 4
+    passengers_boarding: 1
+
+occupants: [1, 0, 0, 0]        # driver only
+solar_flux_w_m2: 0.0           # assumption: winter morning, overcast
+
+step_s: 1.0                    # control / publish step
+substep_s: 0.1                 # RK4 integration step (<= 0.1 s)
+blower_flow_kg_s: 0.10         # fixed for every controller; range 0.02-0.12 kg/s (fourZoneVehicleCab)
+nominal_split: [0.3, 0.3, 0.2, 0.2]   # assumption: front-heavy fixed distribution

@@ -1,0 +1,222 @@
+"""Plant simulator: the full ``PlantModel`` driven by a scenario (used by the ROS node and the
+pure closed-loop harness).
+
+Per step of ``step_s`` the disturbances are held constant (speed and traction power at the
+step midpoint; door gates, spill gates and occupant heat averaged over the step, so events
+that do not fall on step boundaries still carry the right energy) and the state is advanced
+by one call of a CasADi RK4 function with substeps <= ``substep_s``, built once. The same call
+integrates the power terms, so the energy bookkeeping closes to round-off.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import Scenario, VehicleParams, resolved_initial_state
+from .drive_cycle import DriveCycle, load_drive_cycle
+from .observation import INPUT_NAMES, STATE_NAMES, Observation
+from .thermal_model import (
+    DISTURBANCE_NAMES, ENERGY_NAMES, OUTPUT_NAMES, PlantModel, stored_energy, traction_power,
+)
+
+__all__ = ["PlantSimulator", "DoorLogEntry", "initial_state"]
+
+_ID = {n: i for i, n in enumerate(DISTURBANCE_NAMES)}
+
+
+@dataclass(frozen=True)
+class DoorLogEntry:
+    """A door event as it happened: opened and closed at simulated times [s]."""
+
+    index: int
+    section: int
+    opened_s: float
+    closed_s: float
+    passengers_boarding: int
+
+
+def initial_state(scenario: Scenario) -> np.ndarray:
+    """Full plant state at t = 0 in STATE_NAMES order."""
+    init = resolved_initial_state(scenario)
+    x = np.array([*init["coolant_c"], init["heated_air_c"], *init["section_c"], init["body_c"],
+                  init["battery_c"], init["soc"]], dtype=float)
+    assert x.shape == (len(STATE_NAMES),)
+    return x
+
+
+def _overlap(t0: float, t1: float, a: float, b: float) -> float:
+    """Fraction of [t0, t1] inside [a, b) [-]."""
+    return max(0.0, min(t1, b) - max(t0, a)) / (t1 - t0)
+
+
+class PlantSimulator:
+    """Simulated vehicle: ``step(u)`` advances ``step_s``; ``observation()`` is what controllers see."""
+
+    def __init__(self, vehicle: VehicleParams, scenario: Scenario) -> None:
+        self.vehicle = vehicle
+        self.scenario = scenario
+        self.model = PlantModel(vehicle)
+        self.cycle: DriveCycle = load_drive_cycle(scenario.drive_cycle.name, scenario.drive_cycle.file)
+        self.step_s = float(scenario.step_s)
+        self.substeps = max(1, math.ceil(self.step_s / scenario.substep_s - 1e-9))
+        self.duration_s = scenario.duration
+        self._step = self.model.energy_step_function(self.step_s, self.substeps)
+        self._events = sorted(scenario.door_events, key=lambda e: e.time_s)
+        self.t_s = 0.0
+        self.k = 0
+        self.x = initial_state(scenario)
+        self.u = self.nominal_input(0.0, 0.0)
+        self.energy: dict[str, float] = {n: 0.0 for n in ENERGY_NAMES}
+        self.stored_energy_initial_j = self.stored_energy_j()
+        self.distance_m = 0.0
+        self.door_events_log: list[DoorLogEntry] = []
+        self.clamp_count = 0
+        self.last_clamped: tuple[str, ...] = ()
+
+    # ---------------------------------------------------------------- properties / queries
+    @property
+    def done(self) -> bool:
+        """True once the scenario's duration is reached."""
+        return self.t_s >= self.duration_s - 1e-9
+
+    def nominal_input(self, m_b: float, m_c: float) -> np.ndarray:
+        """Input with the given coolant split and the scenario's fixed air distribution [kg/s]."""
+        air = self.scenario.blower_flow_kg_s * np.asarray(self.scenario.nominal_split, dtype=float)
+        return np.array([m_b, m_c, *air], dtype=float)
+
+    def occupants_at(self, t_s: float) -> tuple[int, int, int, int]:
+        """Persons per section at ``t_s``: the initial ones plus everyone who boarded before."""
+        occ = list(self.scenario.occupants)
+        for ev in self._events:
+            if t_s >= ev.time_s + ev.duration_s:
+                occ[ev.section - 1] += ev.passengers_boarding
+        return tuple(occ)  # type: ignore[return-value]
+
+    def door_open_at(self, t_s: float) -> tuple[bool, bool, bool, bool]:
+        """Whether each section's door is open at ``t_s``."""
+        state = [False] * 4
+        for ev in self._events:
+            if ev.time_s <= t_s < ev.time_s + ev.duration_s:
+                state[ev.section - 1] = True
+        return tuple(state)  # type: ignore[return-value]
+
+    def disturbances(self, t_s: float) -> np.ndarray:
+        """Disturbance vector at the instant ``t_s`` (DISTURBANCE_NAMES order)."""
+        return self._disturbances(t_s, None)
+
+    def step_disturbances(self, t_s: float) -> np.ndarray:
+        """Disturbances held over the step [t_s, t_s + step_s] (midpoint / step averages)."""
+        return self._disturbances(t_s, t_s + self.step_s)
+
+    def _disturbances(self, t0: float, t1: float | None) -> np.ndarray:
+        p, s = self.vehicle, self.scenario
+        d = np.zeros(len(DISTURBANCE_NAMES))
+        t_mid = t0 if t1 is None else 0.5 * (t0 + t1)
+        amb = s.ambient_temperature_c
+        speed = self.cycle.speed_at(t_mid)
+        d[_ID["t_amb"]] = amb
+        d[_ID["speed"]] = speed
+        d[_ID["p_traction"]] = traction_power(speed, self.cycle.acceleration_at(t_mid), amb, p)
+        d[_ID["q_sol"]] = s.solar_flux_w_m2 * p.window_area_m2 * p.window_transmissivity
+        occ = np.asarray(s.occupants, dtype=float)
+        tau = p.door_transport_delay_s
+        for ev in self._events:
+            k = ev.section - 1
+            t_open, t_close = ev.time_s, ev.time_s + ev.duration_s
+            open_frac = self._gate(t0, t1, t_open, t_close)
+            # The plume reaches the other sections tau after opening, until the door closes
+            # (= door_open(t) * door_open(t - tau) for an opening longer than tau).
+            spill_frac = self._gate(t0, t1, t_open + tau, t_close)
+            d[_ID["door_open1"] + k] += open_frac
+            for i in range(4):
+                if i != k:
+                    d[_ID["door_spill1"] + i] += spill_frac
+            occ[k] += ev.passengers_boarding * self._gate(t0, t1, t_close, math.inf)
+        d[_ID["q_occ1"]:_ID["q_occ4"] + 1] = occ * p.occupant_heat_w
+        return d
+
+    @staticmethod
+    def _gate(t0: float, t1: float | None, a: float, b: float) -> float:
+        if t1 is None:
+            return 1.0 if a <= t0 < b else 0.0
+        return _overlap(t0, t1, a, b)
+
+    def observation(self) -> Observation:
+        """Measurements at the current time (the controllers' only view of the plant)."""
+        return Observation(
+            t_s=self.t_s,
+            x=self.x.copy(),
+            ambient_c=float(self.scenario.ambient_temperature_c),
+            speed_m_s=self.cycle.speed_at(self.t_s),
+            traction_power_w=float(self.disturbances(self.t_s)[_ID["p_traction"]]),
+            door_open=self.door_open_at(self.t_s),
+            occupants=self.occupants_at(self.t_s),
+            u_applied=self.u.copy(),
+        )
+
+    def outputs(self) -> dict[str, float]:
+        """Algebraic outputs (OUTPUT_NAMES) at the current state, last input and current disturbances."""
+        y = np.asarray(self.model.outputs(self.x, self.u, self.disturbances(self.t_s))).ravel()
+        return {n: float(v) for n, v in zip(OUTPUT_NAMES, y)}
+
+    def stored_energy_j(self) -> float:
+        """Thermal energy stored in all thermal masses relative to 0 degC [J]."""
+        return stored_energy(self.x, self.vehicle)
+
+    def energy_balance_error_j(self) -> float:
+        """(heat in - losses) - change of stored energy since t = 0 [J]; ~0 by construction."""
+        e = self.energy
+        net = e["heater_heat"] + e["joule_heat"] + e["solar_heat"] + e["occupant_heat"] - e["ambient_loss"] - e["door_loss"]
+        return net - (self.stored_energy_j() - self.stored_energy_initial_j)
+
+    # ---------------------------------------------------------------- stepping
+    def clamp_input(self, u) -> tuple[np.ndarray, tuple[str, ...]]:
+        """Physical limits: branches [0, branch max], m_b + m_c <= pump max (scaled), air per
+        section [0, section max], total air <= the scenario's blower flow (scaled).
+
+        Returns the clamped input and the names of the inputs that were changed.
+        Raises ValueError on a wrong shape or non-finite values.
+        """
+        u = np.asarray(u, dtype=float).ravel()
+        if u.shape != (len(INPUT_NAMES),):
+            raise ValueError(f"u must have {len(INPUT_NAMES)} entries {INPUT_NAMES}, got shape {u.shape}")
+        if not np.all(np.isfinite(u)):
+            raise ValueError(f"u must be finite, got {u.tolist()}")
+        p = self.vehicle
+        c = u.copy()
+        c[0:2] = np.clip(c[0:2], 0.0, p.branch_flow_max_kg_s)
+        total = c[0] + c[1]
+        if total > p.pump_flow_max_kg_s:
+            c[0:2] *= p.pump_flow_max_kg_s / total
+        c[2:6] = np.clip(c[2:6], 0.0, p.section_air_flow_max_kg_s)
+        air = c[2:6].sum()
+        if air > self.scenario.blower_flow_kg_s * (1 + 1e-9):
+            c[2:6] *= self.scenario.blower_flow_kg_s / air
+        changed = tuple(n for n, a, b in zip(INPUT_NAMES, u, c) if abs(a - b) > 1e-12)
+        return c, changed
+
+    def step(self, u) -> None:
+        """Apply ``u`` (6 flows [kg/s], INPUT_NAMES order) for one step and advance time."""
+        c, changed = self.clamp_input(u)
+        self.last_clamped = changed
+        if changed:
+            self.clamp_count += 1
+        self.u = c
+        t0 = self.t_s
+        d = self.step_disturbances(t0)
+        x_next, de = self._step(self.x, c, d)
+        self.x = np.asarray(x_next, dtype=float).ravel()
+        for n, v in zip(ENERGY_NAMES, np.asarray(de).ravel()):
+            self.energy[n] += float(v)
+        self.distance_m += d[_ID["speed"]] * self.step_s
+        self.k += 1
+        self.t_s = self.k * self.step_s
+        self._log_doors(t0, self.t_s)
+
+    def _log_doors(self, t0: float, t1: float) -> None:
+        for idx, ev in enumerate(self.scenario.door_events):
+            t_close = ev.time_s + ev.duration_s
+            if t0 < t_close <= t1 + 1e-9:
+                self.door_events_log.append(DoorLogEntry(idx, ev.section, ev.time_s, t_close, ev.passengers_boarding))
