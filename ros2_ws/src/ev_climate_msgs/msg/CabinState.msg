@@ -9,3 +9,4 @@ float64 ambient_temperature_c         # T_amb, outside air [degC]
 float64[4] section_airflow_kg_s       # applied inflow air per section, m_a,1..4 [kg/s]
 float64[4] door_heat_loss_w           # heat lost through door exchange flows per section [W], >= 0
 uint8[4] occupants                    # persons seated per section [-]
+bool[4] door_open                     # door of each section open at this step [-]
