@@ -13,6 +13,10 @@
   <exec_depend>ev_climate_msgs</exec_depend>
   <exec_depend>ev_climate_plant</exec_depend>
   <exec_depend>ev_climate_mpc</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -1,0 +1,327 @@
+"""metrics.json, figures and report.md of a case-study run, rebuilt from the bags alone.
+
+CLI::
+
+    python -m ev_climate_tools.report BAG_DIR [BAG_DIR ...] [--out DIR] [--window S]
+        [--band K] [--setpoint C] [--scenario FILE]
+
+The controller of each bag comes from custom_data ``controller``, else the bag
+directory name. Bad input prints one line naming the path and what was
+expected, and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ev_climate_tools.figures import FIGURE_FILES, write_figures
+from ev_climate_tools.metrics import (
+    BASELINES,
+    CONTROLLERS,
+    DEFAULT_BAND_C,
+    DEFAULT_WINDOW_S,
+    REDUCED_METRICS,
+    build_metrics,
+    metrics_json,
+)
+from ev_climate_tools.trajectory import BagError, RunData, load_run
+
+#: Rows of the per-controller table: metric key, label with unit.
+TABLE_ROWS = (
+    ("section4_drop_c", "door-section drop [K]"),
+    ("max_section_gap_c", "max section gap in R [K]"),
+    ("mean_cabin_overshoot_c", "mean cabin overshoot [K]"),
+    ("recovery_time_s", "recovery time [s]"),
+    ("hvac_energy_kwh", "HVAC energy [kWh]"),
+    ("traction_energy_kwh", "traction energy [kWh]"),
+    ("distance_km", "distance [km]"),
+    ("soc_used", "SOC used [-]"),
+    ("final_battery_temperature_c", "final battery temperature [°C]"),
+    ("lower_solve_count", "lower-layer solves [-]"),
+    ("lower_median_solve_time_s", "lower-layer median solve time [s]"),
+    ("upper_solve_count", "upper-layer solves [-]"),
+    ("upper_median_solve_time_s", "upper-layer median solve time [s]"),
+)
+
+FIGURE_CAPTIONS = {
+    "section_temperatures": "Section temperatures per controller (paper Fig. 6)",
+    "section_temperatures_zoom": "Section temperatures, zoom on the first door event",
+    "section_gap": "Max - min section gap (paper Fig. 7)",
+    "mean_cabin": "Mean cabin temperature and set point (paper Fig. 8)",
+    "coolant_split": "Coolant split m_b / m_c per controller",
+    "section_airflows": "Section inflow air m_a,1..4 per controller",
+}
+
+
+def fmt(value: Any) -> str:
+    """A table cell: 4 significant digits for floats, "n/a" for missing values."""
+    if value is None:
+        return "n/a"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    """Markdown table lines."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return lines + ["| " + " | ".join(r) + " |" for r in rows]
+
+
+def controller_table(metrics: dict[str, Any]) -> list[str]:
+    """Headline metrics (first door event, whole run) with one column per controller."""
+    ctrl = metrics["controllers"]
+    names = list(ctrl)
+    rows = [
+        [label] + [fmt(ctrl[n].get(key)) for n in names]
+        for key, label in TABLE_ROWS
+        if any(key in ctrl[n] for n in names)
+    ]
+    rows.append(["bag"] + [f"`{ctrl[n]['bag']}`" for n in names])
+    return _table(["metric"] + names, rows)
+
+
+def reductions_table(metrics: dict[str, Any]) -> list[str]:
+    """Our reductions next to the paper's, per metric and baseline."""
+    rows = []
+    for red in REDUCED_METRICS:
+        for base in BASELINES:
+            key = f"vs_{base}"
+            if key not in metrics["reductions_pct"][red]:
+                continue
+            ours = metrics["reductions_pct"][red][key]
+            paper = metrics["paper_pct"][red][key]
+            diff = "n/a" if ours is None else f"{ours - paper:+.1f}"
+            rows.append([red, base, fmt(ours), fmt(paper), diff])
+    return _table(["metric", "vs", "ours [%]", "paper [%]", "ours - paper [points]"], rows)
+
+
+def events_table(metrics: dict[str, Any]) -> list[str]:
+    """Per door event and controller: timing, the four section drops and the metrics."""
+    rows = []
+    for ev in metrics["door_events"]:
+        for name, m in ev["controllers"].items():
+            rows.append([
+                str(ev["event"]), name, str(m["door_section"]), fmt(m["t_open_s"]),
+                fmt(m["t_close_s"]), _drops(m),
+                fmt(m["max_section_gap_c"]), fmt(m["mean_cabin_overshoot_c"]),
+                fmt(m["recovery_time_s"]),
+            ])
+    header = ["event", "controller", "door section", "t_o [s]", "t_c [s]",
+              "drops s1/s2/s3/s4 [K]", "max gap [K]", "overshoot [K]", "recovery [s]"]
+    return _table(header, rows)
+
+
+def _airflow_share(event: dict[str, Any], section: int) -> str:
+    """'x kg/s (p % of the inflow air)' for one section over [t_o, t_c + W]."""
+    flows = event.get("mean_section_airflow_kg_s")
+    if not flows:
+        return "n/a"
+    total = sum(flows)
+    share = 100.0 * flows[section - 1] / total if total > 0 else float("nan")
+    return f"{fmt(flows[section - 1])} kg/s ({share:.0f} % of the inflow air)"
+
+
+def _drops(event: dict[str, Any]) -> str:
+    """The four section drops of one event, 's1 / s2 / s3 / s4' [K]."""
+    return " / ".join(fmt(d) for d in event["section_drops_c"])
+
+
+def _evidence(red: str, base: str, first: dict[str, Any]) -> str:
+    """Sentences pointing at the data that explain a reduction not reproduced."""
+    ours, theirs = first["hierarchical"], first[base]
+    s = ours["door_section"]
+    cabin_flow = (f" The cabin-side coolant flow averaged {fmt(ours['mean_cabin_flow_kg_s'])} kg/s vs "
+                  f"{fmt(theirs['mean_cabin_flow_kg_s'])} kg/s (coolant_split.png).")
+    if red == "section4_drop":
+        return (f"Section {s} (the door's) dropped {fmt(ours['section4_drop_c'])} K with hierarchical vs "
+                f"{fmt(theirs['section4_drop_c'])} K with {base}. Over [t_o, t_c + W] hierarchical sent "
+                f"{_airflow_share(ours, s)} to section {s}, {base} {_airflow_share(theirs, s)} "
+                f"(section_airflows.png).{cabin_flow}")
+    if red == "max_section_gap":
+        return (f"The largest hierarchical gap, {fmt(ours['max_section_gap_c'])} K at "
+                f"t = {fmt(ours['gap_peak_t_s'])} s, lies between section {ours['gap_peak_warmest_section']} "
+                f"(warmest) and section {ours['gap_peak_coldest_section']} (coldest); {base} peaks at "
+                f"{fmt(theirs['max_section_gap_c'])} K at t = {fmt(theirs['gap_peak_t_s'])} s between sections "
+                f"{theirs['gap_peak_warmest_section']} and {theirs['gap_peak_coldest_section']}. Section drops "
+                f"s1/s2/s3/s4: hierarchical {_drops(ours)} K, {base} {_drops(theirs)} K; section {s} got "
+                f"{_airflow_share(ours, s)} vs {_airflow_share(theirs, s)} (section_airflows.png).")
+    return (f"Hierarchical peaks at T_cab - T_set = {fmt(ours['mean_cabin_overshoot_c'])} K at "
+            f"t = {fmt(ours['overshoot_peak_t_s'])} s, {base} at {fmt(theirs['mean_cabin_overshoot_c'])} K at "
+            f"t = {fmt(theirs['overshoot_peak_t_s'])} s (fig8_mean_cabin.png).{cabin_flow}")
+
+
+def reproduction_lines(metrics: dict[str, Any]) -> list[str]:
+    """One bullet per reduction: direction reproduced or not, magnitude vs the paper, evidence."""
+    first = metrics["door_events"][0]["controllers"] if metrics["door_events"] else {}
+    lines = []
+    for red, key in REDUCED_METRICS.items():
+        for base in BASELINES:
+            row = metrics["reductions_pct"][red]
+            if f"vs_{base}" not in row:
+                continue
+            ours, paper = row[f"vs_{base}"], metrics["paper_pct"][red][f"vs_{base}"]
+            head = f"- **{red} vs {base}**: "
+            if ours is None:
+                lines.append(head + f"cannot be judged ({row[f'vs_{base}_reason']}).")
+                continue
+            h = metrics["controllers"]["hierarchical"][key]
+            b = metrics["controllers"][base][key]
+            values = f"hierarchical {fmt(h)} K vs {base} {fmt(b)} K"
+            if ours > 0:
+                lines.append(head + f"direction reproduced: {values}, a {ours:.1f} % reduction "
+                             f"vs the paper's {paper:g} % ({ours - paper:+.1f} points).")
+            else:
+                why = _evidence(red, base, first) if "hierarchical" in first and base in first else ""
+                lines.append(head + f"NOT reproduced: {values}, a {ours:.1f} % reduction "
+                             f"where the paper reports {paper:g} %. {why}".rstrip())
+    return lines or ["- No reduction can be computed: a hierarchical run and at least one baseline are needed."]
+
+
+def render_report(metrics: dict[str, Any], figures: dict[str, str]) -> str:
+    """report.md text from the metrics document and figure paths relative to the report."""
+    out = ["# EV cabin climate: door-opening case study", ""]
+    sps = sorted({c["setpoint_c"] for c in metrics["controllers"].values() if c["setpoint_c"] is not None})
+    out += [f"Controllers: {', '.join(metrics['controllers']) or 'none'}. "
+            f"Set point: {', '.join(f'{s:g} °C' for s in sps) or 'unknown'}. "
+            "Everything below is computed from the recorded bags (metrics.json holds every number).", ""]
+    out += ["## Definitions", ""]
+    out += [f"- `{k}`: {v}" for k, v in metrics["definitions"].items()] + [""]
+    out += ["## Metrics per controller (first door event, whole run)", ""]
+    out += controller_table(metrics) + [""]
+    if metrics["door_events"]:
+        out += ["## Door events", ""] + events_table(metrics) + [""]
+    out += ["## Reductions: ours vs the paper", ""] + reductions_table(metrics) + [""]
+    out += ["## Reproduced or not", ""] + reproduction_lines(metrics) + [""]
+    out += ["## Figures", ""]
+    for key, rel in figures.items():
+        out += [f"### {FIGURE_CAPTIONS[key]}", "", f"![{FIGURE_CAPTIONS[key]}]({rel})", ""]
+    return "\n".join(out)
+
+
+def _swap_in(staging: Path, out_dir: Path) -> None:
+    """Move the staged figures/, metrics.json and report.md into ``out_dir`` by renames."""
+    old = out_dir / "figures"
+    if old.exists():
+        old.rename(staging / "figures.old")  # inside staging, so it is removed with it
+    (staging / "figures").rename(old)
+    os.replace(staging / "metrics.json", out_dir / "metrics.json")
+    os.replace(staging / "report.md", out_dir / "report.md")
+
+
+def write_report(
+    out_dir: str | Path,
+    runs: dict[str, RunData],
+    metrics: dict[str, Any],
+    window_s: float = DEFAULT_WINDOW_S,
+) -> dict[str, Path]:
+    """Write ``<out>/metrics.json``, ``<out>/report.md`` and ``<out>/figures/*.png``.
+
+    Everything is produced in a staging directory inside ``out_dir`` and moved
+    in by renames, so a failure while plotting or rendering leaves the previous
+    outputs untouched and nothing half-written. Returns name -> written path.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".report-staging-", dir=out_dir))
+    try:
+        figs = write_figures(runs, staging / "figures", window_s)
+        rel = {k: f"figures/{FIGURE_FILES[k]}" for k in figs}
+        (staging / "metrics.json").write_text(metrics_json(metrics), encoding="utf-8")
+        (staging / "report.md").write_text(render_report(metrics, rel), encoding="utf-8")
+        _swap_in(staging, out_dir)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    written = {"metrics.json": out_dir / "metrics.json", "report.md": out_dir / "report.md"}
+    written.update({FIGURE_FILES[k]: out_dir / "figures" / FIGURE_FILES[k] for k in figs})
+    return written
+
+
+def load_runs(
+    bag_dirs: list[Path], setpoint_c: float | None = None, scenario: dict[str, Any] | None = None
+) -> dict[str, RunData]:
+    """Load every bag and key it by controller name.
+
+    Raises:
+        BagError: unreadable bag, unknown or duplicate controller, or no set point.
+    """
+    runs: dict[str, RunData] = {}
+    for bag in bag_dirs:
+        run = load_run(bag, setpoint_c=setpoint_c, scenario=scenario)
+        if run.name not in CONTROLLERS:
+            raise BagError(f"{bag}: unknown controller {run.name!r} (expected one of "
+                           f"{', '.join(CONTROLLERS)}, from custom_data 'controller' or the directory name)")
+        if run.name in runs:
+            raise BagError(f"{bag}: second bag of controller {run.name!r} "
+                           f"(already {runs[run.name].bag_dir}); expected one bag per controller")
+        if run.setpoint_c is None:
+            raise BagError(f"{bag}: no set point (expected custom_data cabin_setpoint_c or "
+                           "a scenario key cabin_setpoint_c); pass --setpoint")
+        runs[run.name] = run
+    return runs
+
+
+def relative_bag_paths(runs: dict[str, RunData], out_dir: Path) -> dict[str, str]:
+    """Bag directory of each run relative to ``out_dir``, POSIX style."""
+    return {n: Path(os.path.relpath(r.bag_dir.resolve(), out_dir.resolve())).as_posix()
+            for n, r in runs.items()}
+
+
+def _parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m ev_climate_tools.report", description=__doc__.split("\n")[0])
+    p.add_argument("bags", nargs="+", type=Path, metavar="BAG_DIR", help="bag directory of one controller run")
+    p.add_argument("--out", type=Path, help="output directory (default: the bags' common parent)")
+    p.add_argument("--window", type=float, default=DEFAULT_WINDOW_S, help="recovery window W [s]")
+    p.add_argument("--band", type=float, default=DEFAULT_BAND_C, help="recovery band around the set point [K]")
+    p.add_argument("--setpoint", type=float, help="cabin set point [degC] when custom_data lacks it")
+    p.add_argument("--scenario", type=Path, help="scenario YAML when custom_data lacks scenario_yaml")
+    args = p.parse_args(argv)
+    if args.window <= 0 or args.band <= 0:
+        p.error("--window and --band must be > 0")
+    return args
+
+
+def _read_scenario(path: Path | None) -> dict[str, Any] | None:
+    """The scenario mapping of a YAML file, or None when no file is given."""
+    if path is None:
+        return None
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as err:
+        raise BagError(f"{path}: unreadable scenario (expected a YAML file: {type(err).__name__})") from None
+    if not isinstance(data, dict):
+        raise BagError(f"{path}: not a scenario (expected a YAML mapping)")
+    return data
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point; returns the exit status (0 ok, 2 bad input)."""
+    args = _parse_args(argv)
+    try:
+        runs = load_runs(args.bags, args.setpoint, _read_scenario(args.scenario))
+    except BagError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    out = args.out or Path(os.path.commonpath([b.resolve().parent for b in args.bags]))
+    scenario = next((runs[n].scenario for n in CONTROLLERS if n in runs and runs[n].scenario), None)
+    metrics = build_metrics(runs, scenario, relative_bag_paths(runs, out), args.window, args.band)
+    try:
+        written = write_report(out, runs, metrics, args.window)
+    except OSError as err:
+        print(f"error: {out}: cannot write the outputs (expected a writable directory: {err.strerror})",
+              file=sys.stderr)
+        return 2
+    print(f"wrote {written['report.md']}, {written['metrics.json']} and {len(written) - 2} figures")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
