@@ -12,12 +12,15 @@ good command came for ``silence_timeout_s`` of simulated time, a safe default is
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -44,6 +47,24 @@ TOPICS = {
     "coolant_cmd": "/control/coolant_flows", "airflow_cmd": "/control/section_airflows",
 }
 
+# name: (default, description with unit). Float ones also take an integer (``real_time_factor:=50``).
+PARAMETERS: dict[str, tuple[object, str]] = {
+    "scenario_file": ("", "scenario YAML file; '' = the packaged case study"),
+    "vehicle_file": ("", "vehicle parameter YAML file; '' = the packaged Kona-EV-like vehicle"),
+    "mode": ("lockstep", "lockstep | realtime"),
+    "real_time_factor": (1.0, "realtime mode: simulated seconds per wall second [-], > 0"),
+    "command_timeout_s": (2.0, "lockstep: wall time to wait for a step's commands [s], > 0"),
+    "silence_timeout_s": (10.0, "simulated time to hold the last command before the safe default [s], >= 0"),
+    "expect_coolant_command": (True, "lockstep: a step waits for a coolant command"),
+    "expect_airflow_command": (True, "lockstep: a step waits for an airflow command"),
+    "safe_battery_flow_kg_s": (0.05, "safe default coolant flow to the battery branch [kg/s], >= 0"),
+    "safe_cabin_flow_kg_s": (0.15, "safe default coolant flow to the cabin branch [kg/s], >= 0"),
+    "wait_for_subscribers": (0, "start once /plant/cabin has this many subscribers [-]"),
+    "wait_for_topics": ([""], "... and each 'topic:count' listed (e.g. a recorder on the command topics)"),
+    "startup_timeout_s": (30.0, "... or start after this much wall time [s], >= 0"),
+    "exit_when_done": (False, "end the process when the scenario is done"),
+}
+
 
 class PlantNode(Node):
     """The simulated vehicle on the ROS graph."""
@@ -58,10 +79,11 @@ class PlantNode(Node):
         self.mode: str = get("mode")
         if self.mode not in ("lockstep", "realtime"):
             raise ConfigError("parameters", "mode", f"'{self.mode}' is not a mode", "lockstep | realtime")
-        self.command_timeout_s = float(get("command_timeout_s"))
-        self.silence_timeout_s = float(get("silence_timeout_s"))
+        real_time_factor = self._number("real_time_factor", positive=True)
+        self.command_timeout_s = self._number("command_timeout_s", positive=True)
+        self.silence_timeout_s = self._number("silence_timeout_s")
         self.expected = {"coolant": bool(get("expect_coolant_command")), "airflow": bool(get("expect_airflow_command"))}
-        self.safe_coolant = np.array([get("safe_battery_flow_kg_s"), get("safe_cabin_flow_kg_s")], dtype=float)
+        self.safe_coolant = np.array([self._number("safe_battery_flow_kg_s"), self._number("safe_cabin_flow_kg_s")])
         self.safe_airflow = self.sim.nominal_input(0.0, 0.0)[2:6]
         self.exit_when_done = bool(get("exit_when_done"))
 
@@ -92,29 +114,32 @@ class PlantNode(Node):
         for item in get("wait_for_topics"):
             if item:
                 topic, _, count = item.rpartition(":")
+                if not count.isdigit():
+                    raise ConfigError("parameters", "wait_for_topics", f"'{item}' has no count", "'topic:count'")
                 self._wait_for[topic] = int(count)
-        self._startup_timeout_s = float(get("startup_timeout_s"))
+        self._startup_timeout_s = self._number("startup_timeout_s")
         if self.mode == "lockstep":
             self.create_timer(0.002, self._lockstep_watchdog)
         else:
-            self.create_timer(self.sim.step_s / float(get("real_time_factor")), self._realtime_tick)
+            self.create_timer(self.sim.step_s / real_time_factor, self._realtime_tick)
 
     def _declare_parameters(self) -> None:
-        self.declare_parameter("scenario_file", "")          # '' = the packaged case study
-        self.declare_parameter("vehicle_file", "")           # '' = the packaged Kona-EV-like vehicle
-        self.declare_parameter("mode", "lockstep")           # lockstep | realtime
-        self.declare_parameter("real_time_factor", 1.0)      # realtime mode: simulated s per wall s
-        self.declare_parameter("command_timeout_s", 2.0)     # lockstep: wall s to wait for a step's commands
-        self.declare_parameter("silence_timeout_s", 10.0)    # simulated s to hold a command before the safe default
-        self.declare_parameter("expect_coolant_command", True)
-        self.declare_parameter("expect_airflow_command", True)
-        self.declare_parameter("safe_battery_flow_kg_s", 0.05)  # safe default coolant split [kg/s]
-        self.declare_parameter("safe_cabin_flow_kg_s", 0.15)
-        self.declare_parameter("wait_for_subscribers", 0)    # start once /plant/cabin has this many subscribers
-        # ... and each "topic:count" listed here (e.g. a recorder on the command topics)
-        self.declare_parameter("wait_for_topics", [""])
-        self.declare_parameter("startup_timeout_s", 30.0)    # ... or after this many wall seconds
-        self.declare_parameter("exit_when_done", False)
+        """Declare PARAMETERS; an override of the wrong type becomes a one-line ConfigError."""
+        for name, (default, description) in PARAMETERS.items():
+            descriptor = ParameterDescriptor(description=description, dynamic_typing=isinstance(default, float))
+            try:
+                self.declare_parameter(name, default, descriptor)
+            except ParameterException as exc:
+                raise ConfigError("parameters", name, str(exc), f"a {type(default).__name__}") from None
+
+    def _number(self, name: str, positive: bool = False) -> float:
+        """A float parameter that must be finite and >= 0 (> 0 with ``positive``)."""
+        value = self.get_parameter(name).value
+        number = float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else math.nan
+        if not math.isfinite(number) or number < 0 or (positive and number == 0):
+            allowed = "a finite number > 0" if positive else "a finite number >= 0"
+            raise ConfigError("parameters", name, f"{value!r} is not allowed", allowed)
+        return number
 
     # ------------------------------------------------------------------ commands in
     def _accept(self, kind: str, stamp, values: list[float]) -> None:

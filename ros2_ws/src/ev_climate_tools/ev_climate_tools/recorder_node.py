@@ -27,6 +27,7 @@ from typing import Any, Sequence
 
 import rclpy
 import yaml
+from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -91,10 +92,13 @@ class Recorder(Node):
                                  flush_interval_s=flush_interval_s, custom_data=custom_data)
         self._stopped = False
         self.discover()
-        self._discovery_timer = self.create_timer(discovery_period_s, self.discover)
+        # Wall-clock timers: with use_sim_time a sim-time timer would wait for the first /clock,
+        # but the plant only starts publishing once the recorder has subscribed.
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._discovery_timer = self.create_timer(discovery_period_s, self.discover, clock=steady)
         # Keeps chunks reaching disk while traffic is sparse (crash safety).
         self._flush_timer = self.create_timer(
-            max(0.05, flush_interval_s / 2), partial(self._writer.flush, only_if_due=True))
+            max(0.05, flush_interval_s / 2), partial(self._writer.flush, only_if_due=True), clock=steady)
 
     @property
     def bag_dir(self) -> Path:

@@ -27,6 +27,8 @@ TOPIC_DOOR = "/plant/door"
 TOPIC_FLOWS = "/control/coolant_flows"
 TOPIC_AIRFLOWS = "/control/section_airflows"
 TOPIC_STATUS = "/control/status"
+ANALYSED_TOPICS = frozenset({TOPIC_CABIN, TOPIC_COOLANT, TOPIC_BATTERY, TOPIC_VEHICLE, TOPIC_DOOR,
+                             TOPIC_FLOWS, TOPIC_AIRFLOWS, TOPIC_STATUS})
 
 #: Topics loaded into :class:`Series` attributes of :class:`RunData`.
 SERIES_TOPICS = {
@@ -244,7 +246,9 @@ def _read_messages(bag_dir: Path) -> dict[str, tuple[list[int], list[Any]]]:
     out: dict[str, tuple[list[int], list[Any]]] = {}
     try:
         with AnyReader([bag_dir]) as reader:
-            for conn, _logtime, raw in reader.messages(connections=reader.connections):
+            # Only the graph's own topics: a bag may also hold /rosout, /clock, /diagnostics.
+            wanted = [c for c in reader.connections if c.topic in ANALYSED_TOPICS]
+            for conn, _logtime, raw in reader.messages(connections=wanted):
                 msg = reader.deserialize(raw, conn.msgtype)
                 stamps, msgs = out.setdefault(conn.topic, ([], []))
                 stamps.append(_stamp_ns(msg))

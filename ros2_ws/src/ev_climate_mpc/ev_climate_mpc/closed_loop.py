@@ -1,0 +1,46 @@
+"""Pure closed-loop harness without ROS: controller core + PlantSimulator, deterministic."""
+from __future__ import annotations
+
+from typing import Any, Optional
+
+import numpy as np
+
+from ev_climate_plant.simulator import PlantSimulator
+
+from .controllers import make_controller
+
+#: Status fields recorded per layer as arrays (``<layer>_<field>``).
+STATUS_FIELDS = ("active", "solver_status", "iterations", "solve_time_s", "cost",
+                 "constraint_violation", "solve_count", "fallback", "fallback_count",
+                 "rejected_inputs", "max_slack")
+
+
+def run_closed_loop(controller_name: str, vehicle: Any, scenario: Any,
+                    until_s: Optional[float] = None, **overrides: Any) -> dict[str, np.ndarray]:
+    """Simulate ``scenario`` under a named controller.
+
+    Returns arrays over the K plant steps: ``t`` [s] (step start), ``x`` (K+1, 12: states
+    at the step starts plus the final one), ``u`` (K, 6) applied inputs [kg/s],
+    ``door_open`` (K, 4), ``occupants`` (K, 4), and per layer ``<layer>_<field>`` for the
+    fields in ``STATUS_FIELDS`` (layer = upper, lower or rule).
+    """
+    sim = PlantSimulator(vehicle, scenario)
+    ctrl = make_controller(controller_name, vehicle, scenario, **overrides)
+    t, xs, us, doors, occ = [], [sim.x.copy()], [], [], []
+    status: dict[str, list] = {}
+    while not sim.done and (until_s is None or sim.t_s < until_s - 1e-9):
+        obs = sim.observation()
+        u, statuses = ctrl.step(obs)
+        sim.step(u)
+        t.append(obs.t_s)
+        us.append(sim.u.copy())
+        xs.append(sim.x.copy())
+        doors.append(obs.door_open)
+        occ.append(obs.occupants)
+        for st in statuses:
+            for f in STATUS_FIELDS:
+                status.setdefault(f"{st['layer']}_{f}", []).append(st[f])
+    out = {"t": np.asarray(t), "x": np.asarray(xs), "u": np.asarray(us),
+           "door_open": np.asarray(doors, bool), "occupants": np.asarray(occ, int)}
+    out.update({k: np.asarray(v) for k, v in status.items()})
+    return out

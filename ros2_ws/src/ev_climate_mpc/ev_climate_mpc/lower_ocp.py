@@ -1,0 +1,140 @@
+"""Lower MPC layer, eq. (5) of the paper: distribution of the inflow air to the four sections.
+
+min  sum_k sum_i alpha_i (T_s,i(k) - T_set,c)^2 + beta ||du(k) / m_total||^2 + slack penalty
+s.t. x_L(k+1) = f_open(x_L(k), u(k), d_L)       (SectionModel.step_function, RK4)
+     sum_i m_a,i(k) = m_total                    (blower flow, fixed by the HVAC)
+     share_min m_total <= m_a,i(k) <= share_max m_total,  |du(k)| <= du_max
+     T_s,i(k) >= T_min (soft: slack with heavy L1 + L2 penalty)
+
+The total inflow air is fixed by the HVAC and equal for every controller; only its split
+changes. This keeps the comparison with the baselines fair (no controller buys comfort with
+more blower air). x_L = [t_s1..t_s4, t_ha, t_cb], u = [m_a1..m_a4] [kg/s].
+d_L: t_amb, speed, tc2 (held at its measurement), q_occ1..4, q_sol, door_open1..4 and
+door_spill1..4 held over the horizon while a door is open: the controller does not know when
+the door will close. beta is normalised by m_total so it is independent of the blower flow.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import casadi as ca
+import numpy as np
+
+from ev_climate_plant.observation import Observation
+from ev_climate_plant.thermal_model import SectionModel, section_state
+
+from .solver import MultipleShootingOcp, OcpSpec, SolveResult, SolverOptions
+from .upper_ocp import solar_heat_w
+
+#: Finite stand-in for "no upper bound" on section temperatures [degC]; an infinite
+#: parameter would make the constraint function evaluate to -inf.
+NO_UPPER_BOUND_C = 1e3
+
+
+@dataclass(frozen=True)
+class LowerParams:
+    """Tuning of the lower layer (defaults are assumptions unless a source is given).
+
+    Attributes:
+        period_s: control period [s]; 2 s resolves the ~3 s plume delay of the paper.
+        horizon: prediction steps N_p [-]; 20 x 2 s = 40 s, longer than a typical stop.
+        alpha: per-section weights alpha_1..4 [-]; the paper's conclusion suggests a larger
+            alpha_1 to protect the driver.
+        beta: weight of the normalised rate penalty (du / m_total)^2 [-].
+        share_min, share_max: per-section bounds as fractions of the total air [-].
+        du_max_share: rate bound per period as a fraction of the total air [-].
+        t_min_c: soft minimum section temperature [degC] (paper: state constraints that
+            prevent large drops).
+        slack_l1, slack_l2: soft-bound penalty weights [1/K, 1/K^2].
+        substeps: RK4 substeps per period [-]; the fastest section-model mode has a
+            ~7 s time constant, one 2 s RK4 step is stable and accurate.
+    """
+
+    period_s: float = 2.0
+    horizon: int = 20
+    alpha: Sequence[float] = (1.0, 1.0, 1.0, 1.0)
+    beta: float = 10.0
+    share_min: float = 0.1
+    share_max: float = 0.55
+    du_max_share: float = 0.1
+    t_min_c: float = 15.0
+    slack_l1: float = 1e2
+    slack_l2: float = 1e2
+    substeps: int = 1
+
+
+def airflow_limits(vehicle: Any, scenario: Any,
+                   params: LowerParams) -> tuple[np.ndarray, np.ndarray]:
+    """Per-section bounds [kg/s]: shares of the blower flow, capped by the plant maximum."""
+    total = float(scenario.blower_flow_kg_s)
+    cap = float(vehicle.section_air_flow_max_kg_s)
+    lb = np.full(4, min(params.share_min * total, cap))
+    ub = np.full(4, min(params.share_max * total, cap))
+    return lb, ub
+
+
+def door_signals(door_open: Sequence[bool]) -> tuple[np.ndarray, np.ndarray]:
+    """door_open and door_spill gates (0/1) held over the horizon.
+
+    The plant sets the spill gate of every other section once the plume delay has passed
+    (simulator); the predictor assumes the plume already arrived: a conservative, delay-free
+    simplification over a horizon much longer than the 3 s delay.
+    """
+    opened = np.asarray(door_open, float)
+    spill = np.zeros(4)
+    for k in np.flatnonzero(opened):
+        spill = np.maximum(spill, np.where(np.arange(4) == k, 0.0, 1.0))
+    return opened, spill
+
+
+def lower_disturbance(obs: Observation, vehicle: Any, scenario: Any) -> np.ndarray:
+    """d_L in SECTION_DISTURBANCE_NAMES order from an observation (degC, m/s, W, 0/1)."""
+    opened, spill = door_signals(obs.door_open)
+    q_occ = vehicle.occupant_heat_w * np.asarray(obs.occupants, float)
+    tc2 = obs.state("tc2")
+    return np.concatenate([[obs.ambient_c, obs.speed_m_s, tc2], q_occ,
+                           [solar_heat_w(vehicle, scenario)], opened, spill])
+
+
+def lower_stage_residual(alpha: Sequence[float], beta: float, total: float):
+    """Residual whose square is the stage cost of eq. (5); cost params = [T_set,c] [degC]."""
+    w = np.sqrt(np.asarray(alpha, float))
+
+    def residual(x: ca.SX, u: ca.SX, du: ca.SX, cp: ca.SX) -> ca.SX:
+        return ca.vertcat(w * (x[0:4] - cp[0]), np.sqrt(beta) * du / total)
+    return residual
+
+
+class LowerOcp:
+    """The lower-layer OCP on the section model f_open of ``thermal_model``."""
+
+    def __init__(self, vehicle: Any, scenario: Any, params: LowerParams | None = None,
+                 options: SolverOptions | None = None) -> None:
+        self.vehicle, self.scenario = vehicle, scenario
+        self.params = params or LowerParams()
+        pr = self.params
+        self.total = float(scenario.blower_flow_kg_s)
+        self.u_lb, self.u_ub = airflow_limits(vehicle, scenario, pr)
+        du = np.full(4, pr.du_max_share * self.total)
+        step = SectionModel(vehicle).step_function(pr.period_s, pr.substeps)
+        spec = OcpSpec(step=step, horizon=pr.horizon,
+                       stage_residual=lower_stage_residual(pr.alpha, pr.beta, self.total),
+                       n_cost_params=1, soft_idx=(0, 1, 2, 3), u_lb=self.u_lb, u_ub=self.u_ub,
+                       du_lb=-du, du_ub=du, slack_l1=pr.slack_l1, slack_l2=pr.slack_l2,
+                       input_sum=True)
+        self.ocp = MultipleShootingOcp(spec, options)
+        self.ocp.set_input_sum_bounds(self.total, self.total)
+
+    def solve_obs(self, obs: Observation, u_prev: np.ndarray) -> SolveResult:
+        """Solve from an observation; ``u_prev`` = last applied airflows [kg/s]."""
+        return self.solve(section_state(obs.x), u_prev,
+                          lower_disturbance(obs, self.vehicle, self.scenario))
+
+    def solve(self, x0: np.ndarray, u_prev: np.ndarray, d: np.ndarray) -> SolveResult:
+        """Solve from x_L ``x0`` with disturbances ``d`` held over the horizon."""
+        pr = self.params
+        u_prev = np.clip(np.asarray(u_prev, float), self.u_lb, self.u_ub)
+        p = self.ocp.params(x0, u_prev, d, [self.scenario.setpoints.cabin_c],
+                            np.full(4, pr.t_min_c), np.full(4, NO_UPPER_BOUND_C))
+        return self.ocp.solve(p, x0, u_prev)

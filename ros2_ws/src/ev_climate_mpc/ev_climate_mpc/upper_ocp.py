@@ -1,0 +1,134 @@
+"""Upper NMPC layer, eq. (4) of the paper: split of the coolant between battery and cabin.
+
+min  sum_k alpha (T_set,c - T_cab(k))^2 + (1 - alpha)(T_set,b - T_bat(k))^2
+     + rho ||du(k) / u_range||^2 + slack penalty
+s.t. x_H(k+1) = f(x_H(k), u(k), d_H)       (LumpedModel.step_function, RK4)
+     T_cab, T_bat within soft bounds       (slack, heavy L1 + L2 penalty: always feasible)
+     u_min <= u(k) <= u_max,  du_min <= u(k) - u(k-1) <= du_max,  u(-1) = last applied,
+     m_b + m_c <= pump maximum (the plant's physical limit, same as PlantSimulator.clamp_input).
+
+x_H = [tc1, tc2, tc3, tc4, t_ha, t_cab, t_cb, t_bat, soc], u = [m_b, m_c] [kg/s],
+d_H = [t_amb, speed, p_traction, q_occ_total, q_sol, m_a_total] held over the horizon.
+The rho term is not in the paper: a small rate penalty that keeps the QP well posed when a
+flow has no effect on the cost (assumption; rho = 0 gives eq. 4 exactly).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ev_climate_plant.observation import Observation
+from ev_climate_plant.thermal_model import LumpedModel, lumped_state
+
+from .solver import MultipleShootingOcp, OcpSpec, SolveResult, SolverOptions
+
+T_CAB, T_BAT = 5, 7  # indices of T_cab and T_bat in x_H
+
+
+@dataclass(frozen=True)
+class UpperParams:
+    """Tuning of the upper layer (defaults are assumptions unless a source is given).
+
+    Attributes:
+        period_s: control period of the layer [s]; several plant steps, coolant and battery
+            dynamics are minutes.
+        horizon: prediction steps N_p [-]; 30 x 10 s = 5 min of preview.
+        alpha: cabin weight alpha of eq. (4) [-]; 1 - alpha goes to the battery.
+        cabin_min_c, cabin_max_c: soft bounds on T_cab [degC]; the upper one limits overshoot.
+        battery_min_c, battery_max_c: soft bounds on T_bat [degC].
+        du_max_frac: rate bound per period as a fraction of each flow's range [-].
+        rho: weight of the normalised rate penalty [1/K^2 equivalent].
+        slack_l1, slack_l2: soft-bound penalty weights [1/K, 1/K^2].
+        max_substep_s: longest RK4 substep inside one period [s]; the fastest lumped-model
+            mode has a ~2.4 s time constant (coolant loop, measured from the Jacobian), RK4
+            is stable below ~2.8 tau, 2.5 s leaves margin for higher flows.
+    """
+
+    period_s: float = 10.0
+    horizon: int = 30
+    alpha: float = 0.5
+    cabin_min_c: float = -40.0
+    cabin_max_c: float = 26.0
+    battery_min_c: float = -40.0
+    battery_max_c: float = 40.0
+    du_max_frac: float = 0.25
+    rho: float = 1e-2
+    slack_l1: float = 1e3
+    slack_l2: float = 1e3
+    max_substep_s: float = 2.5
+
+
+def coolant_limits(vehicle: Any) -> tuple[np.ndarray, np.ndarray, float]:
+    """Branch bounds [m_b, m_c] and the pump limit on m_b + m_c [kg/s] (VehicleParams)."""
+    lb = np.zeros(2)
+    ub = np.full(2, float(vehicle.branch_flow_max_kg_s))
+    return lb, ub, float(vehicle.pump_flow_max_kg_s)
+
+
+def upper_disturbance(obs: Observation, vehicle: Any, scenario: Any) -> np.ndarray:
+    """d_H = [t_amb, speed, p_traction, q_occ_total, q_sol, m_a_total] from an observation.
+
+    Units: degC, m/s, W, W, W, kg/s. The total inflow air is the fixed blower flow.
+    """
+    q_occ = vehicle.occupant_heat_w * float(sum(obs.occupants))
+    return np.array([obs.ambient_c, obs.speed_m_s, obs.traction_power_w, q_occ,
+                     solar_heat_w(vehicle, scenario), scenario.blower_flow_kg_s], float)
+
+
+def solar_heat_w(vehicle: Any, scenario: Any) -> float:
+    """Solar load through the glazing [W] (same formula as the plant simulator)."""
+    return (scenario.solar_flux_w_m2 * vehicle.window_area_m2
+            * vehicle.window_transmissivity)
+
+
+def upper_stage_residual(alpha: float, rho: float, u_range: np.ndarray):
+    """Residual whose square is the stage cost of eq. (4) plus the small rate penalty.
+
+    Cost parameters: [T_set,c, T_set,b] [degC].
+    """
+    def residual(x: ca.SX, u: ca.SX, du: ca.SX, cp: ca.SX) -> ca.SX:
+        return ca.vertcat(np.sqrt(alpha) * (cp[0] - x[T_CAB]),
+                          np.sqrt(1 - alpha) * (cp[1] - x[T_BAT]),
+                          np.sqrt(rho) * du / u_range)
+    return residual
+
+
+class UpperOcp:
+    """The upper-layer OCP on the lumped model of ``thermal_model`` (one physics source)."""
+
+    def __init__(self, vehicle: Any, scenario: Any, params: UpperParams | None = None,
+                 options: SolverOptions | None = None) -> None:
+        self.vehicle, self.scenario = vehicle, scenario
+        self.params = params or UpperParams()
+        pr = self.params
+        self.u_lb, self.u_ub, self.pump_max = coolant_limits(vehicle)
+        u_range = np.maximum(self.u_ub - self.u_lb, 1e-9)
+        du = pr.du_max_frac * u_range
+        substeps = max(1, math.ceil(pr.period_s / pr.max_substep_s))
+        step = LumpedModel(vehicle).step_function(pr.period_s, substeps)
+        spec = OcpSpec(step=step, horizon=pr.horizon,
+                       stage_residual=upper_stage_residual(pr.alpha, pr.rho, u_range),
+                       n_cost_params=2, soft_idx=(T_CAB, T_BAT), u_lb=self.u_lb,
+                       u_ub=self.u_ub, du_lb=-du, du_ub=du, slack_l1=pr.slack_l1,
+                       slack_l2=pr.slack_l2, input_sum=True)
+        self.ocp = MultipleShootingOcp(spec, options)
+        self.ocp.set_input_sum_bounds(0.0, self.pump_max)
+
+    def solve_obs(self, obs: Observation, u_prev: np.ndarray) -> SolveResult:
+        """Solve from an observation; ``u_prev`` = last applied [m_b, m_c] [kg/s]."""
+        x0 = lumped_state(obs.x, self.vehicle)
+        d = upper_disturbance(obs, self.vehicle, self.scenario)
+        return self.solve(x0, u_prev, d)
+
+    def solve(self, x0: np.ndarray, u_prev: np.ndarray, d: np.ndarray) -> SolveResult:
+        """Solve from lumped state ``x0`` with disturbances ``d`` held over the horizon."""
+        pr, sp = self.params, self.scenario.setpoints
+        u_prev = np.clip(np.asarray(u_prev, float), self.u_lb, self.u_ub)
+        p = self.ocp.params(x0, u_prev, d, [sp.cabin_c, sp.battery_c],
+                            [pr.cabin_min_c, pr.battery_min_c],
+                            [pr.cabin_max_c, pr.battery_max_c])
+        return self.ocp.solve(p, x0, u_prev)

@@ -1,0 +1,31 @@
+"""Fixtures of the ev_climate_mpc tests (helpers live in mpc_scenarios.py)."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+# The repository root has its own tests/conftest.py; make this folder's helpers importable.
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from ev_climate_plant.config import load_vehicle_params  # noqa: E402
+from mpc_scenarios import FAST, short_scenario  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def vehicle():
+    return load_vehicle_params()
+
+
+@pytest.fixture(scope="session")
+def scenario():
+    return short_scenario()
+
+
+@pytest.fixture(scope="session")
+def runs(vehicle, scenario):
+    """One closed-loop run per controller over the short scenario (computed once)."""
+    from ev_climate_mpc.closed_loop import run_closed_loop
+    return {name: run_closed_loop(name, vehicle, scenario, **FAST)
+            for name in ("hierarchical", "single_layer", "rule_based")}

@@ -1,0 +1,81 @@
+"""OCP unit tests on fixed problems: constraints, warm start, fast path vs plain IPOPT."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from ev_climate_mpc.lower_ocp import LowerOcp, LowerParams, lower_disturbance
+from ev_climate_mpc.solver import SolverOptions, project_inputs
+from ev_climate_mpc.upper_ocp import UpperOcp, UpperParams, upper_disturbance
+from ev_climate_plant.simulator import PlantSimulator
+from ev_climate_plant.thermal_model import lumped_state, section_state
+
+LOWER = LowerParams(horizon=10)
+UPPER = UpperParams(horizon=8)
+
+
+@pytest.fixture(scope="module")
+def door_obs(vehicle, scenario):
+    sim = PlantSimulator(vehicle, scenario)
+    return dataclasses.replace(sim.observation(), door_open=(False, False, False, True))
+
+
+def _lower_problem(vehicle, scenario, obs, options=None):
+    ocp = LowerOcp(vehicle, scenario, LOWER, options)
+    return ocp, section_state(obs.x), obs.u_applied[2:], lower_disturbance(obs, vehicle, scenario)
+
+
+def test_lower_solution_honours_constraints(vehicle, scenario, door_obs):
+    ocp, x0, u_prev, d = _lower_problem(vehicle, scenario, door_obs, SolverOptions(max_iter=50))
+    r = ocp.solve(x0, u_prev, d)
+    assert r.ok and r.constraint_violation < 1e-6
+    u = r.u_plan
+    assert np.all(u >= ocp.u_lb - 1e-7) and np.all(u <= ocp.u_ub + 1e-7)
+    np.testing.assert_allclose(u.sum(axis=1), scenario.blower_flow_kg_s, atol=1e-7)
+    du = np.diff(np.vstack([u_prev, u]), axis=0)
+    assert np.all(np.abs(du) <= LOWER.du_max_share * scenario.blower_flow_kg_s + 1e-7)
+    assert r.slack.shape == (LOWER.horizon, 4) and r.max_slack >= 0
+    # The open door is section 4: the optimiser sends it more than its nominal share.
+    assert u[0, 3] > u_prev[3]
+
+
+def test_upper_solution_honours_constraints(vehicle, scenario, door_obs):
+    ocp = UpperOcp(vehicle, scenario, UPPER, SolverOptions(max_iter=50))
+    x0 = lumped_state(door_obs.x, vehicle)
+    r = ocp.solve(x0, door_obs.u_applied[:2], upper_disturbance(door_obs, vehicle, scenario))
+    assert r.ok and r.constraint_violation < 1e-6
+    u = r.u_plan
+    assert np.all(u >= -1e-7) and np.all(u <= vehicle.branch_flow_max_kg_s + 1e-7)
+    assert np.all(u.sum(axis=1) <= vehicle.pump_flow_max_kg_s + 1e-7)
+    du = np.diff(np.vstack([door_obs.u_applied[:2], u]), axis=0)
+    assert np.all(np.abs(du) <= UPPER.du_max_frac * vehicle.branch_flow_max_kg_s + 1e-7)
+
+
+def test_warm_start_reduces_iterations(vehicle, scenario, door_obs):
+    ocp, x0, u_prev, d = _lower_problem(vehicle, scenario, door_obs,
+                                        SolverOptions(plain=True))
+    cold = ocp.solve(x0, u_prev, d)
+    x1 = cold.x_plan[0]
+    warm = ocp.solve(x1, cold.u_plan[0], d)       # shifted previous solution
+    ocp.ocp.reset()
+    cold1 = ocp.solve(x1, cold.u_plan[0], d)      # same problem from the cold guess
+    assert cold.ok and warm.ok and cold1.ok
+    assert warm.iterations < cold1.iterations
+
+
+def test_fast_path_matches_plain_ipopt(vehicle, scenario, door_obs):
+    fast, x0, u_prev, d = _lower_problem(vehicle, scenario, door_obs, SolverOptions(max_iter=50))
+    plain, *_ = _lower_problem(vehicle, scenario, door_obs, SolverOptions(plain=True))
+    rf, rp = fast.solve(x0, u_prev, d), plain.solve(x0, u_prev, d)
+    assert rf.ok and rp.ok
+    np.testing.assert_allclose(rf.u_plan, rp.u_plan, atol=2e-5)
+    assert abs(rf.cost - rp.cost) <= 1e-4 * abs(rp.cost)
+
+
+def test_project_inputs_keeps_sum_and_bounds():
+    lb, ub = np.full(4, 0.01), np.full(4, 0.055)
+    u = project_inputs(np.array([0.0, 0.2, 0.03, 0.02]), lb, ub, 0.1)
+    assert np.all(u >= lb) and np.all(u <= ub)
+    assert abs(u.sum() - 0.1) < 1e-12

@@ -1,0 +1,343 @@
+"""The paper's case study as one command: every controller on one scenario, recorded, analysed.
+
+``run-case-study [--scenario FILE] [--vehicle FILE] [--out DIR] [--controllers a,b,c] [--in-process]``
+
+Each controller run is a real ROS 2 graph on a DDS domain of its own (localhost-only): by default
+one child process per node (plant, controller layers, recorder), supervised — if one dies, the
+run stops, names it, and reports nothing —; ``--in-process`` puts the same nodes on one executor.
+Results are written to a staging directory and moved into ``--out`` only when complete; on
+Ctrl-C the bags of what ran are kept (closed, readable), without metrics.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from ev_climate_plant.config import ConfigError, load_scenario, load_vehicle_params, scenario_to_dict
+
+from .graph import CONTROLLER_LAYERS, NodeSpec, controller_nodes, plant_node
+
+DEFAULT_OUT = "results/case_study"
+
+
+class UsageError(Exception):
+    """A bad option or input file: one line for the user, exit code 2."""
+
+
+class RunFailed(Exception):
+    """A node of the graph died or the run did not finish: no result is reported."""
+
+
+@dataclass(frozen=True)
+class RunPlan:
+    """Validated inputs of a case study."""
+
+    scenario_file: str          # '' = the packaged default
+    vehicle_file: str
+    controllers: tuple[str, ...]
+    out: Path
+    in_process: bool
+    timeout_s: float
+    duration_s: float
+    custom_data: dict[str, str]
+    scenario_dict: dict
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="run-case-study", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scenario", metavar="FILE", help="scenario YAML (default: the paper's case study)")
+    parser.add_argument("--vehicle", metavar="FILE", help="vehicle parameter YAML (default: Kona-EV-like)")
+    parser.add_argument("--out", metavar="DIR", default=DEFAULT_OUT, help=f"results directory (default {DEFAULT_OUT})")
+    parser.add_argument("--controllers", default=",".join(CONTROLLER_LAYERS),
+                        help="comma-separated subset of " + ",".join(CONTROLLER_LAYERS))
+    parser.add_argument("--in-process", action="store_true", help="all nodes on one executor in this process")
+    parser.add_argument("--timeout", type=float, default=1800.0, metavar="S",
+                        help="wall-clock limit per controller run [s] (default 1800)")
+    return parser.parse_args(argv)
+
+
+def make_plan(args: argparse.Namespace) -> RunPlan:
+    """Check every input before anything is started or written."""
+    controllers = tuple(c.strip() for c in args.controllers.split(",") if c.strip())
+    unknown = [c for c in controllers if c not in CONTROLLER_LAYERS]
+    if not controllers or unknown:
+        raise UsageError(f"--controllers: '{args.controllers}' is not valid (expected a comma-separated subset of "
+                         f"{','.join(CONTROLLER_LAYERS)})")
+    if len(set(controllers)) != len(controllers):
+        raise UsageError(f"--controllers: '{args.controllers}' names a controller twice")
+    if not args.timeout > 0:
+        raise UsageError(f"--timeout: {args.timeout} is not valid (expected a positive number of seconds)")
+    try:
+        scenario = load_scenario(args.scenario)
+        load_vehicle_params(args.vehicle)
+    except ConfigError as exc:
+        raise UsageError(str(exc)) from None
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out: '{out}' exists and is not a directory (expected a directory to write results to)")
+    scenario_dict = scenario_to_dict(scenario)
+    custom_data = {"scenario_yaml": yaml.safe_dump(scenario_dict, sort_keys=False),
+                   "cabin_setpoint_c": repr(float(scenario.setpoints.cabin_c))}
+    return RunPlan(scenario_file=str(Path(args.scenario).resolve()) if args.scenario else "",
+                   vehicle_file=str(Path(args.vehicle).resolve()) if args.vehicle else "",
+                   controllers=controllers, out=out, in_process=args.in_process, timeout_s=args.timeout,
+                   duration_s=scenario.duration, custom_data=custom_data, scenario_dict=scenario_dict)
+
+
+# ---------------------------------------------------------------------------- multi-process
+class Child:
+    """A supervised child process running one node's ``main()``."""
+
+    def __init__(self, spec: NodeSpec, args: list[str], env: dict[str, str], log_path: Path) -> None:
+        self.name = spec.name
+        self.log_path = log_path
+        self._log = open(log_path, "w")
+        # A session of its own: Ctrl-C reaches the runner only, which stops children in order.
+        self.process = subprocess.Popen([sys.executable, "-m", spec.module, *args], env=env,
+                                        stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True)
+
+    def poll(self) -> int | None:
+        return self.process.poll()
+
+    def stop(self, timeout_s: float = 10.0) -> int:
+        """SIGINT, then SIGKILL after ``timeout_s``; returns the exit code."""
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGINT)
+            try:
+                self.process.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+        self._log.close()
+        return self.process.returncode
+
+    def tail(self, lines: int = 3) -> str:
+        text = self.log_path.read_text(errors="replace").strip().splitlines()
+        return " | ".join(text[-lines:])
+
+
+class ClockWatcher:
+    """Follows the run's /clock for the progress bar, on the run's own domain."""
+
+    def __init__(self, domain_id: int) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.node import Node
+        from rclpy.qos import qos_profile_sensor_data
+        from rosgraph_msgs.msg import Clock
+
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = Node("case_study_progress", context=self.context)
+        self.sim_time_s = 0.0
+        self.node.create_subscription(Clock, "/clock", self._on_clock, qos_profile_sensor_data)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def _on_clock(self, msg) -> None:
+        self.sim_time_s = msg.clock.sec + msg.clock.nanosec * 1e-9
+
+    def spin(self, timeout_s: float) -> None:
+        self.executor.spin_once(timeout_sec=timeout_s)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+def _recorder_args(bag_dir: Path, custom_data_file: Path) -> list[str]:
+    return ["--out", str(bag_dir), "--use-sim-time", "--custom-data-file", str(custom_data_file)]
+
+
+def run_multi_process(plan: RunPlan, controller: str, stage: Path, progress) -> None:
+    """One controller run, one process per node; raises RunFailed if a node dies."""
+    from .ros_isolation import isolated_environ, lease_domain_id
+
+    lease = lease_domain_id()
+    env = isolated_environ(lease.domain_id)
+    logs = stage / "logs" / controller
+    logs.mkdir(parents=True, exist_ok=True)
+    custom = logs / "custom_data.yaml"
+    custom.write_text(yaml.safe_dump({**plan.custom_data, "controller": controller}))
+    recorder = Child(NodeSpec("recorder", "ev_climate_tools.recorder_node"),
+                     _recorder_args(stage / controller, custom), env, logs / "recorder.log")
+    controllers = [Child(spec, spec.ros_args(), env, logs / f"{spec.name}.log")
+                   for spec in controller_nodes(controller, plan.scenario_file, plan.vehicle_file)]
+    plant_spec = plant_node(controller, plan.scenario_file, plan.vehicle_file, with_recorder=True)
+    plant = Child(plant_spec, plant_spec.ros_args(), env, logs / "plant.log")
+    children = [plant, *controllers, recorder]
+    watcher = ClockWatcher(lease.domain_id)
+    try:
+        _supervise(plan, plant, children, watcher, progress)
+        time.sleep(0.5)  # the last step's commands and status reach the recorder
+        if recorder.stop() != 0:
+            raise RunFailed(f"{controller}: the recorder failed while closing the bag: {recorder.tail()}")
+    finally:
+        for child in children:
+            child.stop()
+        watcher.close()
+        lease.release()
+
+
+def _supervise(plan: RunPlan, plant: Child, children: list[Child], watcher: ClockWatcher, progress) -> None:
+    deadline = time.monotonic() + plan.timeout_s
+    while True:
+        watcher.spin(0.05)
+        progress(watcher.sim_time_s)
+        for child in children:
+            code = child.poll()
+            if code is None:
+                continue
+            if child is plant and code == 0:
+                progress(plan.duration_s)
+                return
+            raise RunFailed(f"node '{child.name}' exited with code {code} during the run: {child.tail()}")
+        if time.monotonic() > deadline:
+            raise RunFailed(f"the run did not finish within --timeout {plan.timeout_s:g} s "
+                            f"(simulated time reached {watcher.sim_time_s:.0f} s of {plan.duration_s:.0f} s)")
+
+
+# ---------------------------------------------------------------------------- in-process
+def run_in_process(plan: RunPlan, controller: str, stage: Path, progress) -> None:
+    """The same graph with every node on one executor in this process."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from ev_climate_mpc.controller_node import ControllerNode
+    from ev_climate_plant.plant_node import PlantNode
+
+    from .recorder_node import Recorder
+    from .ros_isolation import isolated_context
+
+    def overrides(spec: NodeSpec) -> list[Parameter]:
+        return [Parameter(k, value=v) for k, v in spec.parameters.items()]
+
+    with isolated_context() as context:
+        recorder = Recorder(stage / controller, use_sim_time=True, context=context,
+                            custom_data={**plan.custom_data, "controller": controller})
+        nodes = [ControllerNode(spec.name, context=context, parameter_overrides=overrides(spec))
+                 for spec in controller_nodes(controller, plan.scenario_file, plan.vehicle_file)]
+        plant_spec = plant_node(controller, plan.scenario_file, plan.vehicle_file, with_recorder=True)
+        plant = PlantNode(context=context, parameter_overrides=overrides(plant_spec))
+        executor = SingleThreadedExecutor(context=context)
+        for node in (recorder, *nodes, plant):
+            executor.add_node(node)
+        deadline = time.monotonic() + plan.timeout_s
+        try:
+            while not plant.finished:
+                executor.spin_once(timeout_sec=0.05)
+                progress(plant.sim.t_s)
+                if time.monotonic() > deadline:
+                    raise RunFailed(f"the run did not finish within --timeout {plan.timeout_s:g} s")
+            linger = time.monotonic() + 0.3
+            while time.monotonic() < linger:
+                executor.spin_once(timeout_sec=0.02)
+        finally:
+            recorder.stop()
+            executor.shutdown()
+            for node in (recorder, *nodes, plant):
+                node.destroy_node()
+
+
+# ---------------------------------------------------------------------------- the study
+def _analyse(plan: RunPlan, stage: Path) -> dict:
+    from .metrics import build_metrics
+    from .report import write_report
+    from .trajectory import load_run
+
+    runs = {c: load_run(stage / c) for c in plan.controllers}
+    metrics = build_metrics(runs, plan.scenario_dict, {c: c for c in plan.controllers})
+    write_report(stage, runs, metrics)
+    return metrics
+
+
+def _publish(stage: Path, out: Path) -> None:
+    """Move the staged results to ``out``, replacing an earlier result there."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if out.exists():
+        old = out.with_name(f".{out.name}.old-{os.getpid()}")
+        out.rename(old)
+        stage.rename(out)
+        shutil.rmtree(old)
+    else:
+        stage.rename(out)
+
+
+def run_study(plan: RunPlan) -> dict:
+    """Run every controller, analyse the bags, publish the results; returns metrics.json."""
+    from tqdm import tqdm
+
+    plan.out.parent.mkdir(parents=True, exist_ok=True)
+    stage = plan.out.with_name(f".{plan.out.name}.partial-{os.getpid()}")
+    stage.mkdir()
+    runner = run_in_process if plan.in_process else run_multi_process
+    completed: list[str] = []
+    try:
+        for controller in plan.controllers:
+            with tqdm(total=round(plan.duration_s), desc=f"{controller:>13}", unit="sim s",
+                      file=sys.stderr, dynamic_ncols=True, leave=True, mininterval=0.5) as bar:
+                progress = lambda t: bar.update(max(0, round(t) - bar.n))  # noqa: E731
+                runner(plan, controller, stage, progress)
+            completed.append(controller)
+        metrics = _analyse(plan, stage)
+    except KeyboardInterrupt:
+        if completed:
+            _publish(stage, plan.out)
+            print(f"run-case-study: interrupted; complete bags of {', '.join(completed)} are in {plan.out} "
+                  "(no metrics were computed)", file=sys.stderr)
+        else:
+            shutil.rmtree(stage, ignore_errors=True)
+            print("run-case-study: interrupted before any run completed; nothing was written", file=sys.stderr)
+        raise
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+    _publish(stage, plan.out)
+    return metrics
+
+
+def _summary(metrics: dict) -> str:
+    lines = []
+    for key, paper in metrics["paper_pct"].items():
+        ours = metrics["reductions_pct"].get(key, {})
+        for baseline, value in paper.items():
+            got = ours.get(baseline)
+            got_text = "n/a" if got is None else f"{got:6.1f} %"
+            lines.append(f"  {key:<22} {baseline:<16} ours {got_text:>8}   paper {value:6.2f} %")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        plan = make_plan(parse_args(argv))
+    except UsageError as exc:
+        print(f"run-case-study: {exc}", file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    started = time.monotonic()
+    try:
+        metrics = run_study(plan)
+    except KeyboardInterrupt:
+        return 130
+    except RunFailed as exc:
+        print(f"run-case-study: run failed, no results reported: {exc}", file=sys.stderr)
+        return 1
+    print(f"case study done in {time.monotonic() - started:.1f} s wall: {plan.out}/metrics.json, report.md, figures/")
+    if "reductions_pct" in metrics and metrics["reductions_pct"]:
+        print("hierarchical reductions vs the baselines (ours | paper):")
+        print(_summary(metrics))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,62 @@
+"""The node graph of one controller run: which nodes, with which parameters.
+
+Shared by the multi-process runner (one child process per node) and the in-process runner (all
+nodes on one executor), so both start exactly the same graph.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+# Layers (one node each) that make up each controller; see ev_climate_mpc.controller_node.
+CONTROLLER_LAYERS: dict[str, tuple[str, ...]] = {
+    "hierarchical": ("upper", "lower"),
+    "single_layer": ("upper", "lower"),   # its "lower" node only publishes the fixed split
+    "rule_based": ("rule",),
+}
+STATE_TOPICS = ("/plant/cabin", "/plant/coolant", "/plant/battery", "/plant/vehicle")
+COMMAND_TOPICS = ("/control/coolant_flows", "/control/section_airflows")
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One node of the graph: a module with a ``main()`` and its ROS parameters."""
+
+    name: str
+    module: str
+    parameters: dict[str, object] = field(default_factory=dict)
+
+    def ros_args(self) -> list[str]:
+        """``--ros-args -r __node:=NAME -p k:=v ...`` for a child process."""
+        args = ["--ros-args", "-r", f"__node:={self.name}"]
+        for key, value in self.parameters.items():
+            if isinstance(value, list):
+                value = "[" + ",".join(f"'{v}'" for v in value) + "]"
+            elif isinstance(value, bool):
+                value = "true" if value else "false"
+            elif value == "":
+                value = "''"  # rcl cannot parse an empty override
+            args += ["-p", f"{key}:={value}"]
+        return args
+
+
+def controller_nodes(controller: str, scenario_file: str, vehicle_file: str) -> list[NodeSpec]:
+    """The controller layers of ``controller`` as node specs."""
+    return [NodeSpec(f"{controller}_{layer}", "ev_climate_mpc.controller_node",
+                     {"controller": controller, "layer": layer, "scenario_file": scenario_file,
+                      "vehicle_file": vehicle_file, "use_sim_time": True})
+            for layer in CONTROLLER_LAYERS[controller]]
+
+
+def plant_node(controller: str, scenario_file: str, vehicle_file: str, with_recorder: bool) -> NodeSpec:
+    """The plant, told to wait until every controller layer (and the recorder) listens."""
+    recorder = 1 if with_recorder else 0
+    listeners = len(CONTROLLER_LAYERS[controller]) + recorder
+    wait_topics = [f"{topic}:{listeners}" for topic in STATE_TOPICS]
+    wait_topics += [f"{topic}:{1 + recorder}" for topic in COMMAND_TOPICS]  # the plant + the recorder
+    if with_recorder:
+        wait_topics.append("/control/status:1")
+    return NodeSpec("plant", "ev_climate_plant.plant_node", {
+        "scenario_file": scenario_file, "vehicle_file": vehicle_file,
+        "wait_for_subscribers": listeners,
+        "wait_for_topics": wait_topics, "exit_when_done": True,
+    })
