@@ -6,15 +6,24 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 from mcap.reader import make_reader
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 
-from ev_climate_msgs.msg import CabinState
+from ev_climate_mpc.controller_node import ControllerNode
+from ev_climate_msgs.msg import CabinState, CoolantFlowCommand, SectionAirflowCommand
+from ev_climate_plant.plant_node import COMMAND_QOS
+from ev_climate_plant.ros_messages import stamp_ns
+from ev_climate_tools.replay import Player
 
 from scenarios import write_scenario
 
@@ -117,3 +126,59 @@ def test_invalid_scenario_file_names_the_field(tmp_path: Path) -> None:
     assert result.returncode == 2 and "ambient_temperature_c" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
     assert not out.exists()
+
+
+PLANT_TOPICS = ["/plant/cabin", "/plant/coolant", "/plant/battery", "/plant/vehicle", "/plant/door"]
+
+
+def _recorded_commands(bag: Path) -> dict[str, dict[int, tuple[float, ...]]]:
+    """Commands of a bag by topic and stamp [ns]."""
+    messages = _mcap_messages(bag)
+    out = {}
+    for topic, msg_type, fields in (("/control/coolant_flows", CoolantFlowCommand, ("battery_flow_kg_s", "cabin_flow_kg_s")),
+                                    ("/control/section_airflows", SectionAirflowCommand, ("airflow_kg_s",))):
+        out[topic] = {}
+        for raw in messages[topic]:
+            msg = deserialize_message(raw, msg_type)
+            out[topic][stamp_ns(msg.header.stamp)] = _flat(msg, fields)
+    return out
+
+
+def _flat(msg, fields: tuple[str, ...]) -> tuple[float, ...]:
+    values: list[float] = []
+    for name in fields:
+        value = getattr(msg, name)
+        values += list(value) if hasattr(value, "__len__") else [value]
+    return tuple(float(v) for v in values)
+
+
+def test_replayed_plant_topics_drive_a_fresh_controller_to_the_recorded_commands(study: Path, ros_context) -> None:
+    bag = study / "hierarchical"
+    recorded = _recorded_commands(bag)
+    scenario = str(study.parent / "short.yaml")
+    player = Player(bag, topics=PLANT_TOPICS, rate=25.0, context=ros_context)
+    layers = [ControllerNode(f"replay_{layer}", context=ros_context, parameter_overrides=[
+        Parameter("controller", value="hierarchical"), Parameter("layer", value=layer),
+        Parameter("scenario_file", value=scenario)]) for layer in ("upper", "lower")]
+    listener = Node("replay_listener", context=ros_context)
+    replayed: dict[str, dict[int, tuple[float, ...]]] = {topic: {} for topic in recorded}
+    listener.create_subscription(CoolantFlowCommand, "/control/coolant_flows", lambda m: replayed["/control/coolant_flows"].__setitem__(
+        stamp_ns(m.header.stamp), _flat(m, ("battery_flow_kg_s", "cabin_flow_kg_s"))), COMMAND_QOS)
+    listener.create_subscription(SectionAirflowCommand, "/control/section_airflows", lambda m: replayed["/control/section_airflows"].__setitem__(
+        stamp_ns(m.header.stamp), _flat(m, ("airflow_kg_s",))), COMMAND_QOS)
+    executor = SingleThreadedExecutor(context=ros_context)
+    for node in (*layers, listener, player):
+        executor.add_node(node)
+    deadline = time.monotonic() + 5.0
+    while time.monotonic() < deadline and not player.wait_for_subscribers(0.01, min_count=2):
+        executor.spin_once(timeout_sec=0.02)
+    playing = threading.Thread(target=player.play)
+    playing.start()
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline and any(len(replayed[t]) < STEPS for t in recorded):
+        executor.spin_once(timeout_sec=0.02)
+    playing.join()
+    executor.shutdown()
+    for node in (*layers, listener, player):
+        node.destroy_node()
+    assert replayed == recorded

@@ -32,6 +32,7 @@ from ev_climate_msgs.msg import (
 )
 
 from .config import ConfigError, load_scenario, load_vehicle_params
+from .ros_lean import lean_node_kwargs, lean_publisher, lean_subscription
 from .ros_messages import all_finite, plant_messages, stamp_ns, to_time
 from .simulator import PlantSimulator
 
@@ -70,7 +71,7 @@ class PlantNode(Node):
     """The simulated vehicle on the ROS graph."""
 
     def __init__(self, node_name: str = "plant", **kwargs) -> None:
-        super().__init__(node_name, **kwargs)
+        super().__init__(node_name, **lean_node_kwargs(kwargs))
         self._declare_parameters()
         get = lambda name: self.get_parameter(name).value  # noqa: E731
         scenario = load_scenario(get("scenario_file") or None)
@@ -88,16 +89,16 @@ class PlantNode(Node):
         self.exit_when_done = bool(get("exit_when_done"))
 
         self.pub = {
-            "clock": self.create_publisher(Clock, "/clock", 10),
-            "cabin": self.create_publisher(CabinState, TOPICS["cabin"], STATE_QOS),
-            "coolant": self.create_publisher(CoolantState, TOPICS["coolant"], STATE_QOS),
-            "battery": self.create_publisher(BatteryState, TOPICS["battery"], STATE_QOS),
-            "vehicle": self.create_publisher(VehicleState, TOPICS["vehicle"], STATE_QOS),
-            "door": self.create_publisher(DoorEvent, TOPICS["door"], DOOR_QOS),
-            "diagnostics": self.create_publisher(DiagnosticArray, "/diagnostics", 10),
+            "clock": lean_publisher(self, Clock, "/clock", 10),
+            "cabin": lean_publisher(self, CabinState, TOPICS["cabin"], STATE_QOS),
+            "coolant": lean_publisher(self, CoolantState, TOPICS["coolant"], STATE_QOS),
+            "battery": lean_publisher(self, BatteryState, TOPICS["battery"], STATE_QOS),
+            "vehicle": lean_publisher(self, VehicleState, TOPICS["vehicle"], STATE_QOS),
+            "door": lean_publisher(self, DoorEvent, TOPICS["door"], DOOR_QOS),
+            "diagnostics": lean_publisher(self, DiagnosticArray, "/diagnostics", 10),
         }
-        self.create_subscription(CoolantFlowCommand, TOPICS["coolant_cmd"], self._on_coolant, COMMAND_QOS)
-        self.create_subscription(SectionAirflowCommand, TOPICS["airflow_cmd"], self._on_airflow, COMMAND_QOS)
+        lean_subscription(self, CoolantFlowCommand, TOPICS["coolant_cmd"], self._on_coolant, COMMAND_QOS)
+        lean_subscription(self, SectionAirflowCommand, TOPICS["airflow_cmd"], self._on_airflow, COMMAND_QOS)
 
         # Last good command of each kind and the simulated time it answered [s].
         self.held = {"coolant": (self.safe_coolant.copy(), -np.inf), "airflow": (self.safe_airflow.copy(), -np.inf)}

@@ -35,6 +35,8 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
+from ev_climate_plant.ros_lean import lean_subscription
+
 from .qos import adapt_to_offers, profile_to_dict
 from .rosbag2_mcap import DEFAULT_CHUNK_SIZE, BagError, BagWriter
 
@@ -79,7 +81,7 @@ class Recorder(Node):
                  node_name: str = 'ev_climate_recorder',
                  custom_data: dict[str, str] | None = None,
                  context: Context | None = None) -> None:
-        super().__init__(node_name, context=context, parameter_overrides=[
+        super().__init__(node_name, context=context, start_parameter_services=False, parameter_overrides=[
             Parameter('use_sim_time', Parameter.Type.BOOL, bool(use_sim_time))])
         self._include = re.compile(include) if include else None
         self._exclude = re.compile(exclude) if exclude else None
@@ -142,8 +144,8 @@ class Recorder(Node):
         self._writer.add_topic(topic, type_name, offers,
                                type_hash if type_hash.startswith('RIHS') else None)
         qos = adapt_to_offers(offers, self._qos_depth)
-        self._recorded_subs[topic] = self.create_subscription(
-            msg_type, topic, partial(self._on_message, topic), qos, raw=True)
+        self._recorded_subs[topic] = lean_subscription(
+            self, msg_type, topic, partial(self._on_message, topic), qos, raw=True)
         self.get_logger().info(f'recording {topic} [{type_name}] '
                                f'{qos.reliability.short_key}/{qos.durability.short_key}')
 

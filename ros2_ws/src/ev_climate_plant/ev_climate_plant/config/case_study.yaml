@@ -12,18 +12,18 @@ setpoints:
   cabin_c: 23.0                # the paper
   battery_c: 20.0              # assumption: low end of the usual 15-35 degC operating window
 
-# Two EPA UDDS repetitions = 2738 s: the cabin warms up during the first ~20 min, the door
-# opens during the second repetition and more than 1000 s of recovery follow.
+# Two EPA UDDS repetitions = 2738 s: the cabin warms up (the upper NMPC also heats the battery)
+# and is near its set point by ~2100 s; the door opens after that, and 300 s of recovery follow.
 drive_cycle:
   name: udds
   repetitions: 2
 # duration_s: defaults to cycle duration x repetitions (2738 s)
 
-# One passenger boards at the rear right (section 4) during the UDDS stop 125-163 s of the
-# second repetition (t = 1494-1532 s, vehicle at standstill for the whole opening).
+# One passenger boards at the rear right (section 4) during the UDDS stop 1023-1052 s of the
+# second repetition (t = 2392-2421 s, vehicle at standstill for the whole opening).
 door_events:
-  - time_s: 1496.0
-    duration_s: 30.0
+  - time_s: 2394.0
+    duration_s: 25.0
     section: 4
     passengers_boarding: 1
 
