@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import threading
@@ -182,3 +183,49 @@ def test_replayed_plant_topics_drive_a_fresh_controller_to_the_recorded_commands
     for node in (*layers, listener, player):
         node.destroy_node()
     assert replayed == recorded
+
+
+def test_in_process_graph_gives_the_same_results_as_processes(study: Path, tmp_path: Path) -> None:
+    """Lockstep makes the graph deterministic: one executor or one process per node, same bags."""
+    out = tmp_path / "in_process"
+    result = _run("-m", "ev_climate_tools.case_study", "--scenario", str(study.parent / "short.yaml"),
+                  "--out", str(out), "--in-process")
+    assert result.returncode == 0, result.stderr[-3000:]
+    in_process, processes = (json.loads((d / "metrics.json").read_text()) for d in (out, study))
+    assert _without_wall_times(in_process) == _without_wall_times(processes)
+
+
+def _without_wall_times(tree):
+    """A metrics tree without solve times (wall-clock measurements, never repeatable)."""
+    if isinstance(tree, dict):
+        return {k: _without_wall_times(v) for k, v in tree.items() if "solve_time" not in k}
+    if isinstance(tree, list):
+        return [_without_wall_times(v) for v in tree]
+    return tree
+
+
+def test_ctrl_c_leaves_closed_readable_bags_and_no_metrics(tmp_path: Path) -> None:
+    scenario = write_scenario(tmp_path / "long.yaml", duration_s=2000.0, door_at_s=None)
+    out = tmp_path / "out"
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    runner = subprocess.Popen([sys.executable, "-m", "ev_climate_tools.case_study", "--scenario", str(scenario),
+                               "--out", str(out), "--controllers", "rule_based,hierarchical"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not list(tmp_path.glob(".out.partial-*/rule_based/*.mcap")):
+            time.sleep(0.2)
+        time.sleep(3.0)  # mid-run
+        runner.send_signal(signal.SIGINT)
+        _, stderr = runner.communicate(timeout=60)
+    finally:
+        runner.kill()
+    assert runner.returncode == 130, stderr[-2000:]
+    assert "interrupted" in stderr
+    bag = out / "rule_based"
+    assert (bag / "metadata.yaml").is_file() and not (out / "metrics.json").exists()
+    with open(bag / "rule_based_0.mcap", "rb") as f:
+        assert make_reader(f).get_summary() is not None  # closed: summary and footer written
+    with AnyReader([bag]) as reader:
+        assert sum(1 for _ in reader.messages()) > 10
+    assert not list(tmp_path.glob(".out.partial-*"))

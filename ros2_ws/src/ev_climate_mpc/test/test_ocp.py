@@ -79,3 +79,38 @@ def test_project_inputs_keeps_sum_and_bounds():
     u = project_inputs(np.array([0.0, 0.2, 0.03, 0.02]), lb, ub, 0.1)
     assert np.all(u >= lb) and np.all(u <= ub)
     assert abs(u.sum() - 0.1) < 1e-12
+
+
+def test_fast_path_is_compiled_and_sx_fallback_agrees(vehicle, scenario, door_obs):
+    """The default path runs compiled stage functions; without them the result is the same."""
+    compiled, x0, u_prev, d = _lower_problem(vehicle, scenario, door_obs, SolverOptions(max_iter=50))
+    sx, *_ = _lower_problem(vehicle, scenario, door_obs, SolverOptions(max_iter=50, codegen=False))
+    assert compiled.ocp.backend.startswith("compiled C"), compiled.ocp.backend
+    assert sx.ocp.backend == "SX virtual machine"
+    rc, rs = compiled.solve(x0, u_prev, d), sx.solve(x0, u_prev, d)
+    assert rc.ok and rs.ok
+    np.testing.assert_allclose(rc.u_plan, rs.u_plan, atol=1e-9)
+
+
+def test_compile_failure_falls_back_to_sx(monkeypatch, tmp_path):
+    """A broken compiler keeps the functions (SX path) and says why."""
+    import casadi as ca
+    from ev_climate_mpc import solver
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setenv("CC", "/nonexistent/cc")
+    x = ca.SX.sym("x")
+    f = ca.Function("f_test", [x], [x ** 2])
+    (g,), backend = solver.compile_functions([f], "ev_mpc_test")
+    assert g is f and backend.startswith("SX virtual machine (compile failed")
+
+
+def test_real_time_iteration_warm_start_stays_feasible(vehicle, scenario, door_obs):
+    """Default RTI settings along a predicted path: every iterate accepted, bounds honoured."""
+    ocp, x, u, d = _lower_problem(vehicle, scenario, door_obs)
+    for _ in range(5):
+        r = ocp.solve(x, u, d)
+        assert r.ok and r.iterations <= SolverOptions().max_iter
+        assert np.all(r.u_plan >= ocp.u_lb - 1e-7) and np.all(r.u_plan <= ocp.u_ub + 1e-7)
+        np.testing.assert_allclose(r.u_plan.sum(axis=1), scenario.blower_flow_kg_s, atol=1e-7)
+        x, u = r.x_plan[0], r.u_plan[0]

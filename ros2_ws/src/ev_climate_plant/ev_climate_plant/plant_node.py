@@ -63,6 +63,8 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "wait_for_subscribers": (0, "start once /plant/cabin has this many subscribers [-]"),
     "wait_for_topics": ([""], "... and each 'topic:count' listed (e.g. a recorder on the command topics)"),
     "startup_timeout_s": (30.0, "... or start after this much wall time [s], >= 0"),
+    # Counts seen here do not mean that every other pair (controller -> recorder) has matched.
+    "startup_grace_s": (0.5, "once the listeners are there, wait this much wall time before step 0 [s], >= 0"),
     "exit_when_done": (False, "end the process when the scenario is done"),
 }
 
@@ -119,6 +121,8 @@ class PlantNode(Node):
                     raise ConfigError("parameters", "wait_for_topics", f"'{item}' has no count", "'topic:count'")
                 self._wait_for[topic] = int(count)
         self._startup_timeout_s = self._number("startup_timeout_s")
+        self._startup_grace_s = self._number("startup_grace_s")
+        self._listeners_since: float | None = None  # wall time the expected listeners were first all there
         if self.mode == "lockstep":
             self.create_timer(0.002, self._lockstep_watchdog)
         else:
@@ -233,8 +237,12 @@ class PlantNode(Node):
 
     # ------------------------------------------------------------------ timers
     def _ready_to_start(self) -> bool:
-        enough = all(self.count_subscribers(topic) >= n for topic, n in self._wait_for.items())
-        return enough or time.monotonic() - self._startup_wall > self._startup_timeout_s
+        now = time.monotonic()
+        if self._listeners_since is None and all(self.count_subscribers(t) >= n for t, n in self._wait_for.items()):
+            self._listeners_since = now
+        if self._listeners_since is not None and now - self._listeners_since >= self._startup_grace_s:
+            return True
+        return now - self._startup_wall > self._startup_timeout_s
 
     def _start_if_ready(self) -> bool:
         if not self.started and self._ready_to_start():

@@ -273,6 +273,20 @@ def _publish(stage: Path, out: Path) -> None:
         stage.rename(out)
 
 
+def _keep_bags_after_interrupt(stage: Path, plan: RunPlan, completed: list[str]) -> None:
+    """Ctrl-C: the recorders closed their bags; keep them (no metrics), or nothing if none."""
+    bags = [c for c in plan.controllers if (stage / c / "metadata.yaml").is_file()]
+    if not bags:
+        shutil.rmtree(stage, ignore_errors=True)
+        print("run-case-study: interrupted before any bag was recorded; nothing was written", file=sys.stderr)
+        return
+    _publish(stage, plan.out)
+    partial = [c for c in bags if c not in completed]
+    print(f"run-case-study: interrupted; closed bags in {plan.out}: complete runs "
+          f"{', '.join(completed) or 'none'}; cut short: {', '.join(partial) or 'none'} (no metrics computed)",
+          file=sys.stderr)
+
+
 def run_study(plan: RunPlan) -> dict:
     """Run every controller, analyse the bags, publish the results; returns metrics.json."""
     from tqdm import tqdm
@@ -291,13 +305,7 @@ def run_study(plan: RunPlan) -> dict:
             completed.append(controller)
         metrics = _analyse(plan, stage)
     except KeyboardInterrupt:
-        if completed:
-            _publish(stage, plan.out)
-            print(f"run-case-study: interrupted; complete bags of {', '.join(completed)} are in {plan.out} "
-                  "(no metrics were computed)", file=sys.stderr)
-        else:
-            shutil.rmtree(stage, ignore_errors=True)
-            print("run-case-study: interrupted before any run completed; nothing was written", file=sys.stderr)
+        _keep_bags_after_interrupt(stage, plan, completed)
         raise
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
@@ -317,13 +325,17 @@ def _summary(metrics: dict) -> str:
     return "\n".join(lines)
 
 
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         plan = make_plan(parse_args(argv))
     except UsageError as exc:
         print(f"run-case-study: {exc}", file=sys.stderr)
         return 2
-    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    signal.signal(signal.SIGTERM, _interrupt)  # a SIGTERM stops as cleanly as Ctrl-C
     started = time.monotonic()
     try:
         metrics = run_study(plan)

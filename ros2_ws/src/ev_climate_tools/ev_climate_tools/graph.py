@@ -59,4 +59,7 @@ def plant_node(controller: str, scenario_file: str, vehicle_file: str, with_reco
         "scenario_file": scenario_file, "vehicle_file": vehicle_file,
         "wait_for_subscribers": listeners,
         "wait_for_topics": wait_topics, "exit_when_done": True,
+        # Never start without every listener (a slow start on a loaded machine would otherwise
+        # lose the first steps of the bag); the runner's own --timeout bounds the wait.
+        "startup_timeout_s": 3600.0,
     })

@@ -1,0 +1,329 @@
+"""Real-time benchmark of the NMPC layers and the node graph (``scripts/bench [--json FILE]``).
+
+Measures, in one run on this machine:
+
+* solve times of the upper and lower layer over the case-study trajectory (closed loop,
+  fast path = the nodes' default solver) and of the same OCPs solved the plain way
+  (CasADi ``nlpsol('ipopt')``, default options, warm start = previous solution), their
+  ratio and the relative difference of the closed-loop costs;
+* solve time against the horizon length (10, 20, 40, 80 steps);
+* real-time factor (simulated s per wall s) of every controller over the ROS graph,
+  multi-process and in-process, and the wall time of the whole multi-process case study;
+* the per-message cost of the ROS transport (publish -> callback) and peak RSS per node.
+
+Not a test: nothing is asserted, every figure is reported as measured.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from ev_climate_plant.config import load_scenario, load_vehicle_params
+from ev_climate_plant.simulator import PlantSimulator
+from ev_climate_plant.thermal_model import lumped_state
+
+HORIZONS = (10, 20, 40, 80)
+CONTROLLERS = ("hierarchical", "single_layer", "rule_based")
+
+
+# ---------------------------------------------------------------------------- solver timing
+def _solve_steps(run: dict, layer: str) -> np.ndarray:
+    """Indices of the plant steps at which ``layer`` solved an OCP."""
+    count = run[f"{layer}_solve_count"]
+    return np.flatnonzero(np.diff(np.concatenate([[0], count])) > 0)
+
+
+def _stats_ms(times_s: np.ndarray) -> dict:
+    """median / p95 / p99 / max of solve times [ms]."""
+    t = 1e3 * np.asarray(times_s, float)
+    if t.size == 0:
+        return {k: float("nan") for k in ("median_ms", "p95_ms", "p99_ms", "max_ms")}
+    return {"median_ms": float(np.median(t)), "p95_ms": float(np.percentile(t, 95)),
+            "p99_ms": float(np.percentile(t, 99)), "max_ms": float(np.max(t))}
+
+
+def closed_loop_costs(run: dict, vehicle: Any, scenario: Any) -> dict:
+    """Closed-loop tracking costs over the run [K^2 s]: the eq. (4) and eq. (5) stage costs.
+
+    upper: alpha (T_set,c - T_cab)^2 + (1 - alpha)(T_set,b - T_bat)^2 summed over plant
+    steps; lower: sum_i (T_s,i - T_set,c)^2 over the steps the lower layer is active.
+    """
+    from ev_climate_mpc.lower_ocp import LowerParams
+    from ev_climate_mpc.upper_ocp import T_BAT, T_CAB, UpperParams
+
+    sp, dt = scenario.setpoints, float(run["t"][1] - run["t"][0])
+    alpha = UpperParams().alpha
+    xl = np.array([lumped_state(x, vehicle) for x in run["x"][1:]])
+    upper = dt * float(np.sum(alpha * (sp.cabin_c - xl[:, T_CAB]) ** 2
+                              + (1 - alpha) * (sp.battery_c - xl[:, T_BAT]) ** 2))
+    active = run.get("lower_active", np.zeros(len(run["t"]), bool)).astype(bool)
+    w = np.asarray(LowerParams().alpha, float)
+    sections = run["x"][1:, 5:9][active]
+    lower = dt * float(np.sum(w * (sections - sp.cabin_c) ** 2))
+    return {"upper": upper, "lower": lower}
+
+
+def layer_benchmark(vehicle: Any, scenario: Any, until_s: float | None, log) -> dict:
+    """Fast path vs plain IPOPT over the hierarchical closed loop of the case study."""
+    from ev_climate_mpc.closed_loop import run_closed_loop
+
+    runs, walls = {}, {}
+    for label, solver in (("fast", {}), ("plain", {"plain": True})):
+        log(f"closed loop, hierarchical, {label} solver ...")
+        t0 = time.perf_counter()
+        runs[label] = run_closed_loop("hierarchical", vehicle, scenario, until_s=until_s,
+                                      solver=solver)
+        walls[label] = time.perf_counter() - t0
+    costs = {k: closed_loop_costs(r, vehicle, scenario) for k, r in runs.items()}
+    out = {}
+    for layer in ("upper", "lower"):
+        fast, plain = (runs[k] for k in ("fast", "plain"))
+        idx_f, idx_p = _solve_steps(fast, layer), _solve_steps(plain, layer)
+        st = _stats_ms(fast[f"{layer}_solve_time_s"][idx_f])
+        plain_median = _stats_ms(plain[f"{layer}_solve_time_s"][idx_p])["median_ms"]
+        c_f, c_p = costs["fast"][layer], costs["plain"][layer]
+        out[layer] = {**st, "plain_median_ms": plain_median,
+                      "plain_p99_ms": _stats_ms(plain[f"{layer}_solve_time_s"][idx_p])["p99_ms"],
+                      "speedup_vs_plain": plain_median / st["median_ms"],
+                      "closed_loop_cost_rel_diff": (c_f - c_p) / c_p if c_p else 0.0,
+                      "closed_loop_cost": c_f, "plain_closed_loop_cost": c_p,
+                      "solves": int(idx_f.size),
+                      "iterations_mean": float(np.mean(fast[f"{layer}_iterations"][idx_f]))
+                      if idx_f.size else 0.0,
+                      "plain_iterations_mean": float(np.mean(plain[f"{layer}_iterations"][idx_p]))
+                      if idx_p.size else 0.0,
+                      "fallbacks": int(fast[f"{layer}_fallback_count"][-1])}
+    out["closed_loop_wall_s"] = walls
+    return out
+
+
+def _door_observation(vehicle: Any, scenario: Any):
+    """Observation at the start of the case study with door 4 open (a lower-layer problem)."""
+    import dataclasses
+    sim = PlantSimulator(vehicle, scenario)
+    return dataclasses.replace(sim.observation(), door_open=(False, False, False, True))
+
+
+def _timed_solves(solve: Callable, x0: np.ndarray, u0: np.ndarray, d: np.ndarray,
+                  steps: int) -> list[float]:
+    """Solve times [s] of ``steps`` warm-started solves, moving along the predicted path."""
+    times, x, u = [], x0, u0
+    for _ in range(steps):
+        r = solve(x, u, d)
+        times.append(r.solve_time_s)
+        if r.ok:
+            x, u = r.x_plan[0], r.u_plan[0]
+    return times[1:]  # the first solve is cold
+
+
+def horizon_scaling(vehicle: Any, scenario: Any, steps: int, log) -> dict:
+    """Median solve time [ms] per horizon length, both layers."""
+    from ev_climate_mpc.lower_ocp import LowerOcp, LowerParams, lower_disturbance
+    from ev_climate_mpc.upper_ocp import UpperOcp, UpperParams, upper_disturbance
+    from ev_climate_plant.thermal_model import section_state
+
+    obs = _door_observation(vehicle, scenario)
+    out: dict[str, dict[str, float]] = {"upper": {}, "lower": {}}
+    for n in HORIZONS:
+        log(f"horizon {n} ...")
+        up = UpperOcp(vehicle, scenario, UpperParams(horizon=n))
+        t = _timed_solves(up.solve, lumped_state(obs.x, vehicle), obs.u_applied[:2],
+                          upper_disturbance(obs, vehicle, scenario), steps)
+        out["upper"][str(n)] = float(np.median(t) * 1e3)
+        lo = LowerOcp(vehicle, scenario, LowerParams(horizon=n))
+        t = _timed_solves(lo.solve, section_state(obs.x), obs.u_applied[2:],
+                          lower_disturbance(obs, vehicle, scenario), steps)
+        out["lower"][str(n)] = float(np.median(t) * 1e3)
+    return out
+
+
+# ---------------------------------------------------------------------------- ROS graph
+class RssSampler:
+    """Peak RSS [MB] per child node process, sampled every ``period_s`` in a thread."""
+
+    def __init__(self, period_s: float = 0.2) -> None:
+        import psutil
+        self._me, self._period = psutil.Process(), period_s
+        self.peak_mb: dict[str, float] = {}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def __enter__(self) -> "RssSampler":
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        self._thread.join()
+
+    def _run(self) -> None:
+        while not self._stop.wait(self._period):
+            for child in self._me.children(recursive=True):
+                try:
+                    name = _node_name(child.cmdline())
+                    mb = child.memory_info().rss / 2 ** 20
+                except Exception:  # the process ended between listing and reading
+                    continue
+                if name:
+                    self.peak_mb[name] = max(self.peak_mb.get(name, 0.0), mb)
+
+
+def _node_name(cmdline: list[str]) -> str:
+    """Node name of a child's command line (``-r __node:=NAME`` or the module)."""
+    for arg in cmdline:
+        if arg.startswith("__node:="):
+            return arg.split(":=", 1)[1]
+    if "-m" in cmdline:
+        return cmdline[cmdline.index("-m") + 1].rsplit(".", 1)[-1]
+    return ""
+
+
+def graph_runs(controllers: tuple[str, ...], log) -> tuple[dict, float, dict]:
+    """Real-time factors per controller (multi-process, in-process), the wall time of the
+    multi-process case study [s] and the peak RSS per node [MB]."""
+    from ev_climate_tools import case_study as cs
+
+    rtf: dict[str, dict[str, float]] = {c: {} for c in controllers}
+    total, rss = 0.0, {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for in_process in (False, True):
+            args = ["--out", str(Path(tmp) / "out")] + (["--in-process"] if in_process else [])
+            plan = cs.make_plan(cs.parse_args(args))
+            runner = cs.run_in_process if in_process else cs.run_multi_process
+            mode = "in_process" if in_process else "multi_process"
+            for controller in controllers:
+                stage = Path(tmp) / f"{mode}_{controller}"
+                stage.mkdir()
+                log(f"case study, {controller}, {mode} ...")
+                with RssSampler() as sampler:
+                    t0 = time.perf_counter()
+                    runner(plan, controller, stage, lambda _t: None)
+                    wall = time.perf_counter() - t0
+                rtf[controller][mode] = plan.duration_s / wall
+                if not in_process:
+                    total += wall
+                    rss.update({f"{controller}/{k}": round(v, 1)
+                                for k, v in sampler.peak_mb.items()})
+    import resource
+    rss["bench (in-process runs)"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+                                           / 1024, 1)
+    return rtf, total, rss
+
+
+def ros_message_latency_us(count: int = 2000) -> float:
+    """Median publish -> callback latency [us] of a CabinState between two nodes."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+
+    from ev_climate_msgs.msg import CabinState
+
+    from .ros_isolation import isolated_context
+
+    with isolated_context() as ctx:
+        pub_node, sub_node = Node("bench_pub", context=ctx), Node("bench_sub", context=ctx)
+        received: list[float] = []
+        sub_node.create_subscription(CabinState, "/bench/cabin",
+                                     lambda _m: received.append(time.perf_counter()), 10)
+        pub = pub_node.create_publisher(CabinState, "/bench/cabin", 10)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(pub_node)
+        ex.add_node(sub_node)
+        deadline = time.monotonic() + 10.0
+        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        lat, msg = [], CabinState()
+        for _ in range(count):
+            n = len(received)
+            t0 = time.perf_counter()
+            pub.publish(msg)
+            while len(received) == n and time.perf_counter() - t0 < 1.0:
+                ex.spin_once(timeout_sec=0.1)
+            if len(received) > n:
+                lat.append(received[-1] - t0)
+        ex.shutdown()
+        pub_node.destroy_node()
+        sub_node.destroy_node()
+    return float(np.median(lat) * 1e6) if lat else float("nan")
+
+
+# ---------------------------------------------------------------------------- report
+def machine() -> str:
+    """One line describing this machine."""
+    import os
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()}"
+
+
+def table(result: dict) -> str:
+    """Human-readable summary of ``result``."""
+    lines = [f"machine: {result['machine']}", f"solver backend: {result['backend']}", "",
+             f"{'layer':<6} {'median':>8} {'p95':>8} {'p99':>8} {'max':>8} {'iter':>5} "
+             f"{'plain med':>10} {'speedup':>8} {'cost diff':>10}"]
+    for layer in ("upper", "lower"):
+        r = result[layer]
+        lines.append(f"{layer:<6} {r['median_ms']:8.2f} {r['p95_ms']:8.2f} {r['p99_ms']:8.2f} "
+                     f"{r['max_ms']:8.2f} {r['iterations_mean']:5.1f} "
+                     f"{r['plain_median_ms']:10.2f} {r['speedup_vs_plain']:7.1f}x "
+                     f"{100 * r['closed_loop_cost_rel_diff']:9.3f}%")
+    lines += ["", "(times in ms per control step)", "", "horizon  " + "  ".join(
+        f"{n:>7}" for n in HORIZONS)]
+    for layer in ("upper", "lower"):
+        h = result["horizon_scaling"][layer]
+        lines.append(f"{layer:<8} " + "  ".join(f"{h[str(n)]:7.2f}" for n in HORIZONS))
+    if "real_time_factor" in result:
+        lines += ["", f"{'controller':<14} {'RTF multi-process':>18} {'RTF in-process':>15}"]
+        for c, v in result["real_time_factor"].items():
+            lines.append(f"{c:<14} {v.get('multi_process', float('nan')):18.1f} "
+                         f"{v.get('in_process', float('nan')):15.1f}")
+        lines.append(f"case study wall time (multi-process): {result['case_study_wall_s']:.1f} s")
+        lines.append("peak RSS [MB]: " + ", ".join(f"{k} {v}" for k, v in
+                                                   result["peak_rss_mb"].items()))
+    if "ros_message_latency_us" in result:
+        lines.append(f"ROS publish -> callback: {result['ros_message_latency_us']:.0f} us")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="bench", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--json", metavar="FILE", help="also write the results as JSON")
+    parser.add_argument("--until", type=float, default=None, metavar="S",
+                        help="simulate only the first S seconds of the closed loops")
+    parser.add_argument("--no-graph", action="store_true",
+                        help="skip the ROS graph runs (real-time factors, RSS, latency)")
+    args = parser.parse_args(argv)
+    log = lambda text: print(f"bench: {text}", flush=True)  # noqa: E731
+    vehicle, scenario = load_vehicle_params(), load_scenario()
+    from ev_climate_mpc.upper_ocp import UpperOcp
+    t0 = time.perf_counter()
+    backend = UpperOcp(vehicle, scenario).ocp.backend
+    result: dict[str, Any] = {"machine": machine(), "backend": backend,
+                              "setup_s": time.perf_counter() - t0}
+    result.update(layer_benchmark(vehicle, scenario, args.until, log))
+    result["horizon_scaling"] = horizon_scaling(vehicle, scenario, 30, log)
+    if not args.no_graph:
+        rtf, wall, rss = graph_runs(CONTROLLERS, log)
+        result.update(real_time_factor=rtf, case_study_wall_s=wall, peak_rss_mb=rss)
+        result["ros_message_latency_us"] = ros_message_latency_us()
+    print(table(result))
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
