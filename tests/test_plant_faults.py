@@ -7,12 +7,11 @@ real-time pacing without any controller.
 """
 from __future__ import annotations
 
-import contextlib
 import math
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import NamedTuple
 
@@ -29,6 +28,7 @@ from ev_climate_plant.plant_node import COMMAND_QOS, STATE_QOS, TOPICS, PlantNod
 from ev_climate_plant.ros_messages import to_seconds, to_time
 from ev_climate_tools.ros_isolation import isolated_context, isolated_environ, lease_domain_id
 
+from graph_helpers import spinning
 from scenarios import write_scenario
 
 # The test controller's normal commands: inside every limit and unlike the safe default.
@@ -100,20 +100,6 @@ def make_plant(context: Context, scenario: Path, **params) -> PlantNode:
     return PlantNode(context=context, parameter_overrides=overrides)
 
 
-@contextlib.contextmanager
-def executor_with(context: Context, *nodes: Node) -> Iterator[SingleThreadedExecutor]:
-    """An executor spinning ``nodes``; executor and nodes are destroyed on exit."""
-    executor = SingleThreadedExecutor(context=context)
-    for node in nodes:
-        executor.add_node(node)
-    try:
-        yield executor
-    finally:
-        executor.shutdown()
-        for node in nodes:
-            node.destroy_node()
-
-
 def spin_until_finished(executors: list[SingleThreadedExecutor], plant: PlantNode, timeout_s: float = 20.0) -> None:
     """Spin until ``plant`` finishes its scenario, then deliver the last step's messages."""
     deadline = time.monotonic() + timeout_s
@@ -130,7 +116,7 @@ def run_lockstep(context: Context, scenario: Path, script: Script, **params) -> 
     """One lockstep run of ``scenario`` against ``script``; returns the (destroyed) plant and controller."""
     plant = make_plant(context, scenario, wait_for_subscribers=1, **params)
     controller = ScriptedController(context, script)
-    with executor_with(context, plant, controller) as executor:
+    with spinning(context, plant, controller) as executor:
         spin_until_finished([executor], plant)
     return plant, controller
 
@@ -265,8 +251,8 @@ def test_runs_on_two_leased_domains_do_not_cross_talk(ros_context, tmp_path) -> 
         controller_a = ScriptedController(ros_context, good)
         plant_b = make_plant(context_b, scenario, command_timeout_s=FAST_TIMEOUT_S)
         jammer = Jammer(context_b)
-        with executor_with(ros_context, plant_a, controller_a) as exec_a, \
-                executor_with(context_b, plant_b, jammer) as exec_b:
+        with spinning(ros_context, plant_a, controller_a) as exec_a, \
+                spinning(context_b, plant_b, jammer) as exec_b:
             spin_until_finished([exec_a, exec_b], plant_a)
             counters_b = dict(plant_b.counters)
 
@@ -311,7 +297,7 @@ def test_realtime_mode_is_paced_and_steps_without_controller(ros_context, tmp_pa
     scenario = write_scenario(tmp_path / "s.yaml", duration_s=10.0, door_at_s=None)
     # an integer factor, as typed on a command line (`real_time_factor:=50`)
     plant = make_plant(ros_context, scenario, mode="realtime", real_time_factor=50)
-    with executor_with(ros_context, plant) as executor:
+    with spinning(ros_context, plant) as executor:
         start = time.monotonic()
         while not plant.finished and time.monotonic() - start < 10.0:
             executor.spin_once(timeout_sec=0.005)

@@ -40,6 +40,7 @@ from ev_climate_tools.graph import NodeSpec, plant_node
 from ev_climate_tools.recorder_node import Recorder
 from ev_climate_tools.ros_isolation import isolated_environ, lease_domain_id
 
+from graph_helpers import spinning
 from scenarios import write_scenario
 
 SAFE_COOLANT = [0.05, 0.15]  # the plant's documented safe default [kg/s]
@@ -76,20 +77,6 @@ class Listener(Node):
     @staticmethod
     def _keep(store: dict) -> Callable:
         return lambda m: store.__setitem__(to_seconds(m.header.stamp), m)
-
-
-@contextlib.contextmanager
-def spinning(context: Context, *nodes: Node) -> Iterator[SingleThreadedExecutor]:
-    """An executor with ``nodes``; executor and nodes are destroyed on exit."""
-    executor = SingleThreadedExecutor(context=context)
-    for node in nodes:
-        executor.add_node(node)
-    try:
-        yield executor
-    finally:
-        executor.shutdown()
-        for node in nodes:
-            node.destroy_node()
 
 
 @contextlib.contextmanager

@@ -32,10 +32,8 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from ev_climate_msgs.msg import (
@@ -43,6 +41,7 @@ from ev_climate_msgs.msg import (
     SectionAirflowCommand, VehicleState,
 )
 from ev_climate_plant.config import ConfigError, load_scenario, load_vehicle_params
+from ev_climate_plant.node_main import run_node
 from ev_climate_plant.observation import Observation
 from ev_climate_plant.plant_node import COMMAND_QOS, DOOR_QOS, STATE_QOS, TOPICS
 from ev_climate_plant.ros_lean import lean_node_kwargs, lean_publisher, lean_subscription
@@ -347,23 +346,7 @@ class ControllerNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point: ``controller_node --ros-args -p controller:=hierarchical -p layer:=upper``."""
-    rclpy.init(args=args)
-    try:
-        node = ControllerNode()
-    except ConfigError as exc:
-        print(f"controller_node: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node("controller_node", ControllerNode, args)
 
 
 if __name__ == "__main__":

@@ -17,11 +17,9 @@ import sys
 import time
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -32,6 +30,7 @@ from ev_climate_msgs.msg import (
 )
 
 from .config import ConfigError, load_scenario, load_vehicle_params
+from .node_main import run_node
 from .ros_lean import lean_node_kwargs, lean_publisher, lean_subscription
 from .ros_messages import all_finite, plant_messages, stamp_ns, to_time
 from .simulator import PlantSimulator
@@ -265,27 +264,8 @@ class PlantNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point: ``plant_node --ros-args -p scenario_file:=FILE ...``."""
-    rclpy.init(args=args)
-    try:
-        node = PlantNode()
-    except ConfigError as exc:
-        print(f"plant_node: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        while rclpy.ok() and not (node.finished and node.exit_when_done):
-            executor.spin_once(timeout_sec=0.1)
-        linger = time.monotonic() + 0.5  # let reliable deliveries of the last step complete
-        while rclpy.ok() and time.monotonic() < linger:
-            executor.spin_once(timeout_sec=0.05)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    # The linger lets reliable deliveries of the last step complete before the process ends.
+    return run_node("plant_node", PlantNode, args, done=lambda n: n.finished and n.exit_when_done, linger_s=0.5)
 
 
 if __name__ == "__main__":
