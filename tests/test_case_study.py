@@ -110,6 +110,7 @@ def test_report_rebuilds_identical_metrics_from_the_bags(study: Path, tmp_path: 
     (["--controllers", "hierarchical,bogus"], "--controllers"),
     (["--scenario", "/nonexistent/scenario.yaml"], "scenario.yaml"),
     (["--timeout", "-1"], "--timeout"),
+    (["--tuning", "/nonexistent/tuning.yaml"], "tuning.yaml"),
 ])
 def test_bad_options_give_one_line_and_exit_2(tmp_path: Path, args: list[str], names: str) -> None:
     out = tmp_path / "out"

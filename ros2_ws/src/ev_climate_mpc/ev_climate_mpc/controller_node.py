@@ -48,6 +48,7 @@ from ev_climate_plant.ros_lean import lean_node_kwargs, lean_publisher, lean_sub
 from ev_climate_plant.ros_messages import observation_from_messages, stamp_ns
 
 from .controllers import CONTROLLER_NAMES, make_layer
+from .tuning import load_tuning
 from .rule_based import CoolantRule, RuleParams, rate_limited
 
 _STATE_TYPES = {"cabin": CabinState, "coolant": CoolantState, "battery": BatteryState, "vehicle": VehicleState}
@@ -72,6 +73,7 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "layer": ("upper", "upper | lower | rule"),
     "scenario_file": ("", "scenario YAML file; '' = the packaged case study"),
     "vehicle_file": ("", "vehicle parameter YAML file; '' = the packaged Kona-EV-like vehicle"),
+    "tuning_file": ("", "controller tuning YAML (ev_climate_mpc.tuning); '' = the documented defaults"),
     # Off by default: a wall-clock budget makes a lockstep run depend on machine load, and the
     # lockstep plant waits for the answer anyway; use it for real-time operation.
     "solve_budget_s": (0.0, "MPC layers: wall time a step may take before the fallback answers it [s], "
@@ -152,7 +154,8 @@ class ControllerNode(Node):
         vehicle = load_vehicle_params(get("vehicle_file") or None)
         scenario = load_scenario(get("scenario_file") or None)
         try:
-            self.layer = make_layer(self.controller_name, self.layer_name, vehicle, scenario)
+            self.layer = make_layer(self.controller_name, self.layer_name, vehicle, scenario,
+                                    **load_tuning(get("tuning_file")))
         except ValueError as exc:
             raise ConfigError("parameters", "layer", str(exc), "a layer of the controller") from None
         fail_from = get("force_solver_failure_from_s")

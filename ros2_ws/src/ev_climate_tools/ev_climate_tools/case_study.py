@@ -11,6 +11,7 @@ Ctrl-C the bags of what ran are kept (closed, readable), without metrics.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import signal
@@ -22,6 +23,7 @@ from pathlib import Path
 
 import yaml
 
+from ev_climate_mpc.tuning import load_tuning
 from ev_climate_plant.config import ConfigError, load_scenario, load_vehicle_params, scenario_to_dict
 
 from .graph import CONTROLLER_LAYERS, NodeSpec, controller_nodes, plant_node
@@ -43,6 +45,7 @@ class RunPlan:
 
     scenario_file: str          # '' = the packaged default
     vehicle_file: str
+    tuning_file: str            # '' = the documented defaults
     controllers: tuple[str, ...]
     out: Path
     in_process: bool
@@ -56,6 +59,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="run-case-study", description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenario", metavar="FILE", help="scenario YAML (default: the paper's case study)")
     parser.add_argument("--vehicle", metavar="FILE", help="vehicle parameter YAML (default: Kona-EV-like)")
+    parser.add_argument("--tuning", metavar="FILE", help="controller tuning YAML (see ev_climate_mpc.tuning)")
     parser.add_argument("--out", metavar="DIR", default=DEFAULT_OUT, help=f"results directory (default {DEFAULT_OUT})")
     parser.add_argument("--controllers", default=",".join(CONTROLLER_LAYERS),
                         help="comma-separated subset of " + ",".join(CONTROLLER_LAYERS))
@@ -79,6 +83,7 @@ def make_plan(args: argparse.Namespace) -> RunPlan:
     try:
         scenario = load_scenario(args.scenario)
         load_vehicle_params(args.vehicle)
+        tuning = load_tuning(args.tuning)
     except ConfigError as exc:
         raise UsageError(str(exc)) from None
     out = Path(args.out)
@@ -86,9 +91,11 @@ def make_plan(args: argparse.Namespace) -> RunPlan:
         raise UsageError(f"--out: '{out}' exists and is not a directory (expected a directory to write results to)")
     scenario_dict = scenario_to_dict(scenario)
     custom_data = {"scenario_yaml": yaml.safe_dump(scenario_dict, sort_keys=False),
-                   "cabin_setpoint_c": repr(float(scenario.setpoints.cabin_c))}
+                   "cabin_setpoint_c": repr(float(scenario.setpoints.cabin_c)),
+                   "tuning_yaml": yaml.safe_dump(json.loads(json.dumps(tuning)), sort_keys=False)}  # tuples -> lists
     return RunPlan(scenario_file=str(Path(args.scenario).resolve()) if args.scenario else "",
                    vehicle_file=str(Path(args.vehicle).resolve()) if args.vehicle else "",
+                   tuning_file=str(Path(args.tuning).resolve()) if args.tuning else "",
                    controllers=controllers, out=out, in_process=args.in_process, timeout_s=args.timeout,
                    duration_s=scenario.duration, custom_data=custom_data, scenario_dict=scenario_dict)
 
@@ -172,7 +179,7 @@ def run_multi_process(plan: RunPlan, controller: str, stage: Path, progress) -> 
     recorder = Child(NodeSpec("recorder", "ev_climate_tools.recorder_node"),
                      _recorder_args(stage / controller, custom), env, logs / "recorder.log")
     controllers = [Child(spec, spec.ros_args(), env, logs / f"{spec.name}.log")
-                   for spec in controller_nodes(controller, plan.scenario_file, plan.vehicle_file)]
+                   for spec in controller_nodes(controller, plan.scenario_file, plan.vehicle_file, plan.tuning_file)]
     plant_spec = plant_node(controller, plan.scenario_file, plan.vehicle_file, with_recorder=True)
     plant = Child(plant_spec, plant_spec.ros_args(), env, logs / "plant.log")
     children = [plant, *controllers, recorder]
@@ -226,7 +233,7 @@ def run_in_process(plan: RunPlan, controller: str, stage: Path, progress) -> Non
         recorder = Recorder(stage / controller, use_sim_time=True, context=context,
                             custom_data={**plan.custom_data, "controller": controller})
         nodes = [ControllerNode(spec.name, context=context, parameter_overrides=overrides(spec))
-                 for spec in controller_nodes(controller, plan.scenario_file, plan.vehicle_file)]
+                 for spec in controller_nodes(controller, plan.scenario_file, plan.vehicle_file, plan.tuning_file)]
         plant_spec = plant_node(controller, plan.scenario_file, plan.vehicle_file, with_recorder=True)
         plant = PlantNode(context=context, parameter_overrides=overrides(plant_spec))
         executor = SingleThreadedExecutor(context=context)

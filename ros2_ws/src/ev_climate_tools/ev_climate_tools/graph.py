@@ -39,11 +39,11 @@ class NodeSpec:
         return args
 
 
-def controller_nodes(controller: str, scenario_file: str, vehicle_file: str) -> list[NodeSpec]:
+def controller_nodes(controller: str, scenario_file: str, vehicle_file: str, tuning_file: str = "") -> list[NodeSpec]:
     """The controller layers of ``controller`` as node specs."""
     return [NodeSpec(f"{controller}_{layer}", "ev_climate_mpc.controller_node",
                      {"controller": controller, "layer": layer, "scenario_file": scenario_file,
-                      "vehicle_file": vehicle_file, "use_sim_time": True})
+                      "vehicle_file": vehicle_file, "tuning_file": tuning_file, "use_sim_time": True})
             for layer in CONTROLLER_LAYERS[controller]]
 
 
