@@ -25,6 +25,7 @@ makes every solve from a given simulated time on fail.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import sys
 from collections import deque
@@ -109,29 +110,35 @@ class StepAssembler:
             del self._steps[old]
 
 
-def _range_for(field: str) -> tuple[float, float] | None:
-    """The plausible range of a state field, or None when only finiteness is required."""
+@functools.lru_cache(maxsize=None)
+def _range_for(field: str) -> tuple[float, float]:
+    """The plausible range of a state field; (-inf, inf) when only finiteness is required."""
     if field in PLAUSIBLE_RANGES:
         return PLAUSIBLE_RANGES[field]
     return next((r for suffix, r in PLAUSIBLE_RANGES.items() if suffix.startswith("_") and field.endswith(suffix)),
-                None)
+                (-math.inf, math.inf))
 
 
 def implausible(msg) -> str | None:
-    """Why a state message cannot be a plant state (non-finite or out-of-range field), or None."""
+    """Why a state message cannot be a plant state (non-finite or out-of-range field), or None.
+
+    Plain Python on purpose: it runs on every message, and numpy's per-call overhead on a few
+    scalars was a large share of a controller step.
+    """
     for field in msg.get_fields_and_field_types():
         value = getattr(msg, field)
         if isinstance(value, float):
-            values = np.array([value])
+            values = (value,)
         elif isinstance(value, (list, tuple, np.ndarray)) and len(value) and isinstance(value[0], (float, np.floating)):
-            values = np.asarray(value, dtype=float)
+            values = tuple(float(v) for v in value)
         else:
             continue
-        if not np.all(np.isfinite(values)):
-            return f"{field} = {values.tolist()} is not finite"
-        bounds = _range_for(field)
-        if bounds is not None and not np.all((values >= bounds[0]) & (values <= bounds[1])):
-            return f"{field} = {values.tolist()} is outside {bounds[0]:g}..{bounds[1]:g}"
+        low, high = _range_for(field)
+        for v in values:
+            if not math.isfinite(v):
+                return f"{field} = {list(values)} is not finite"
+            if not low <= v <= high:
+                return f"{field} = {list(values)} is outside {low:g}..{high:g}"
     return None
 
 
