@@ -24,11 +24,11 @@ import numpy as np
 from ev_climate_plant.observation import Observation
 from ev_climate_plant.thermal_model import SectionModel, section_state
 
-from .solver import MultipleShootingOcp, OcpSpec, SolveResult, SolverOptions
+from .solver import OcpSpec, SolveResult, SolverOptions, make_ocp
 from .upper_ocp import solar_heat_w
 
-#: Finite stand-in for "no upper bound" on section temperatures [degC]; an infinite
-#: parameter would make the constraint function evaluate to -inf.
+#: Finite stand-in for "no upper bound" on section temperatures [degC], packed into the
+#: parameter vector only: the layer declares one-sided soft bounds (``soft_upper=False``).
 NO_UPPER_BOUND_C = 1e3
 
 
@@ -122,8 +122,8 @@ class LowerOcp:
                        stage_residual=lower_stage_residual(pr.alpha, pr.beta, self.total),
                        n_cost_params=1, soft_idx=(0, 1, 2, 3), u_lb=self.u_lb, u_ub=self.u_ub,
                        du_lb=-du, du_ub=du, slack_l1=pr.slack_l1, slack_l2=pr.slack_l2,
-                       input_sum=True)
-        self.ocp = MultipleShootingOcp(spec, options)
+                       input_sum=True, soft_upper=False)
+        self.ocp = make_ocp(spec, options)
         self.ocp.set_input_sum_bounds(self.total, self.total)
 
     def solve_obs(self, obs: Observation, u_prev: np.ndarray) -> SolveResult:

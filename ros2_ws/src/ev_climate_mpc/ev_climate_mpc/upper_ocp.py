@@ -24,7 +24,7 @@ import numpy as np
 from ev_climate_plant.observation import Observation
 from ev_climate_plant.thermal_model import LumpedModel, lumped_state
 
-from .solver import MultipleShootingOcp, OcpSpec, SolveResult, SolverOptions
+from .solver import OcpSpec, SolveResult, SolverOptions, make_ocp
 
 T_CAB, T_BAT = 5, 7  # indices of T_cab and T_bat in x_H
 
@@ -115,7 +115,7 @@ class UpperOcp:
                        n_cost_params=2, soft_idx=(T_CAB, T_BAT), u_lb=self.u_lb,
                        u_ub=self.u_ub, du_lb=-du, du_ub=du, slack_l1=pr.slack_l1,
                        slack_l2=pr.slack_l2, input_sum=True)
-        self.ocp = MultipleShootingOcp(spec, options)
+        self.ocp = make_ocp(spec, options)
         self.ocp.set_input_sum_bounds(0.0, self.pump_max)
 
     def solve_obs(self, obs: Observation, u_prev: np.ndarray) -> SolveResult:

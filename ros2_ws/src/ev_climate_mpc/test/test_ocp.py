@@ -14,6 +14,8 @@ from ev_climate_plant.thermal_model import lumped_state, section_state
 
 LOWER = LowerParams(horizon=10)
 UPPER = UpperParams(horizon=8)
+#: SQP run to convergence with HPIPM's tight default tolerances (the RTI default is looser).
+CONVERGED = SolverOptions(max_iter=50, qp_tol=None)
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +30,7 @@ def _lower_problem(vehicle, scenario, obs, options=None):
 
 
 def test_lower_solution_honours_constraints(vehicle, scenario, door_obs):
-    ocp, x0, u_prev, d = _lower_problem(vehicle, scenario, door_obs, SolverOptions(max_iter=50))
+    ocp, x0, u_prev, d = _lower_problem(vehicle, scenario, door_obs, CONVERGED)
     r = ocp.solve(x0, u_prev, d)
     assert r.ok and r.constraint_violation < 1e-6
     u = r.u_plan
@@ -42,7 +44,7 @@ def test_lower_solution_honours_constraints(vehicle, scenario, door_obs):
 
 
 def test_upper_solution_honours_constraints(vehicle, scenario, door_obs):
-    ocp = UpperOcp(vehicle, scenario, UPPER, SolverOptions(max_iter=50))
+    ocp = UpperOcp(vehicle, scenario, UPPER, CONVERGED)
     x0 = lumped_state(door_obs.x, vehicle)
     r = ocp.solve(x0, door_obs.u_applied[:2], upper_disturbance(door_obs, vehicle, scenario))
     assert r.ok and r.constraint_violation < 1e-6
@@ -66,7 +68,7 @@ def test_warm_start_reduces_iterations(vehicle, scenario, door_obs):
 
 
 def test_fast_path_matches_plain_ipopt(vehicle, scenario, door_obs):
-    fast, x0, u_prev, d = _lower_problem(vehicle, scenario, door_obs, SolverOptions(max_iter=50))
+    fast, x0, u_prev, d = _lower_problem(vehicle, scenario, door_obs, CONVERGED)
     plain, *_ = _lower_problem(vehicle, scenario, door_obs, SolverOptions(plain=True))
     rf, rp = fast.solve(x0, u_prev, d), plain.solve(x0, u_prev, d)
     assert rf.ok and rp.ok
@@ -83,8 +85,9 @@ def test_project_inputs_keeps_sum_and_bounds():
 
 def test_fast_path_is_compiled_and_sx_fallback_agrees(vehicle, scenario, door_obs):
     """The default path runs compiled stage functions; without them the result is the same."""
-    compiled, x0, u_prev, d = _lower_problem(vehicle, scenario, door_obs, SolverOptions(max_iter=50))
-    sx, *_ = _lower_problem(vehicle, scenario, door_obs, SolverOptions(max_iter=50, codegen=False))
+    compiled, x0, u_prev, d = _lower_problem(vehicle, scenario, door_obs, CONVERGED)
+    sx, *_ = _lower_problem(vehicle, scenario, door_obs,
+                            dataclasses.replace(CONVERGED, codegen=False))
     assert compiled.ocp.backend.startswith("compiled C"), compiled.ocp.backend
     assert sx.ocp.backend == "SX virtual machine"
     rc, rs = compiled.solve(x0, u_prev, d), sx.solve(x0, u_prev, d)
@@ -114,3 +117,27 @@ def test_real_time_iteration_warm_start_stays_feasible(vehicle, scenario, door_o
         assert np.all(r.u_plan >= ocp.u_lb - 1e-7) and np.all(r.u_plan <= ocp.u_ub + 1e-7)
         np.testing.assert_allclose(r.u_plan.sum(axis=1), scenario.blower_flow_kg_s, atol=1e-7)
         x, u = r.x_plan[0], r.u_plan[0]
+
+
+def test_plain_upper_formulation_matches_fast_path(vehicle, scenario, door_obs):
+    """The natural NLP (states, inputs, slacks per stage; IPOPT) and the staged fast path
+    converged by SQP describe the same problem: same plan and cost."""
+    x0 = lumped_state(door_obs.x, vehicle)
+    u0, d = door_obs.u_applied[:2], upper_disturbance(door_obs, vehicle, scenario)
+    fast = UpperOcp(vehicle, scenario, UPPER, CONVERGED).solve(x0, u0, d)
+    plain = UpperOcp(vehicle, scenario, UPPER, SolverOptions(plain=True)).solve(x0, u0, d)
+    assert fast.ok and plain.ok and plain.constraint_violation < 1e-6
+    np.testing.assert_allclose(fast.u_plan, plain.u_plan, atol=1e-4)
+    np.testing.assert_allclose(fast.x_plan, plain.x_plan, atol=1e-3)
+    assert abs(fast.cost - plain.cost) <= 1e-4 * abs(plain.cost)
+
+
+def test_default_is_one_real_time_iteration(vehicle, scenario, door_obs):
+    """Default: one QP per solve, accepted; along a predicted path it tracks the converged plan."""
+    rti, x, u, d = _lower_problem(vehicle, scenario, door_obs)
+    ref, *_ = _lower_problem(vehicle, scenario, door_obs, CONVERGED)
+    for _ in range(5):
+        r, c = rti.solve(x, u, d), ref.solve(x, u, d)
+        assert r.ok and r.iterations == 1 and r.status == "Maximum_Iterations_Exceeded"
+        x, u = c.x_plan[0], c.u_plan[0]
+    np.testing.assert_allclose(r.u_plan[0], c.u_plan[0], atol=1e-4)

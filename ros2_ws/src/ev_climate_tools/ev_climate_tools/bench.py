@@ -2,10 +2,12 @@
 
 Measures, in one run on this machine:
 
-* solve times of the upper and lower layer over the case-study trajectory (closed loop,
-  fast path = the nodes' default solver) and of the same OCPs solved the plain way
-  (CasADi ``nlpsol('ipopt')``, default options, warm start = previous solution), their
-  ratio and the relative difference of the closed-loop costs;
+* solve times of the upper and lower layer over the hierarchical closed loop of the bench
+  scenario (:func:`bench_scenario`: the case-study vehicle and scenario, warm cabin, door 4
+  open at 120 s for 25 s, 900 s; so both layers solve), with the fast path (the nodes'
+  default solver) and with the plain formulation (the obvious multiple-shooting NLP a user
+  would write, ``nlpsol('ipopt')`` default options, warm start = previous solution), their
+  ratio and the relative difference of the two closed loops' tracking costs;
 * solve time against the horizon length (10, 20, 40, 80 steps);
 * real-time factor (simulated s per wall s) of every controller over the ROS graph,
   multi-process and in-process, and the wall time of the whole multi-process case study;
@@ -54,8 +56,11 @@ def closed_loop_costs(run: dict, vehicle: Any, scenario: Any) -> dict:
     """Closed-loop tracking costs over the run [K^2 s]: the eq. (4) and eq. (5) stage costs.
 
     upper: alpha (T_set,c - T_cab)^2 + (1 - alpha)(T_set,b - T_bat)^2 summed over plant
-    steps; lower: sum_i (T_s,i - T_set,c)^2 over the steps the lower layer is active.
+    steps; lower: sum_i alpha_i (T_s,i - T_set,c)^2 over every door event's window
+    [opening, closing + the lower layer's longest recovery], the same steps in every run
+    (the steps the layer is active differ from run to run).
     """
+    from ev_climate_mpc.controllers import Activation
     from ev_climate_mpc.lower_ocp import LowerParams
     from ev_climate_mpc.upper_ocp import T_BAT, T_CAB, UpperParams
 
@@ -64,45 +69,96 @@ def closed_loop_costs(run: dict, vehicle: Any, scenario: Any) -> dict:
     xl = np.array([lumped_state(x, vehicle) for x in run["x"][1:]])
     upper = dt * float(np.sum(alpha * (sp.cabin_c - xl[:, T_CAB]) ** 2
                               + (1 - alpha) * (sp.battery_c - xl[:, T_BAT]) ** 2))
-    active = run.get("lower_active", np.zeros(len(run["t"]), bool)).astype(bool)
+    t, window = run["t"], np.zeros(len(run["t"]), bool)
+    for ev in scenario.door_events:
+        end = ev.time_s + ev.duration_s + Activation().max_recovery_s
+        window |= (t >= ev.time_s) & (t < end)
     w = np.asarray(LowerParams().alpha, float)
-    sections = run["x"][1:, 5:9][active]
+    sections = run["x"][1:, 5:9][window]
     lower = dt * float(np.sum(w * (sections - sp.cabin_c) ** 2))
     return {"upper": upper, "lower": lower}
 
 
+#: Bench scenario: door 4 opens at this time [s] for DOOR_DURATION_S, run lasts BENCH_S.
+DOOR_OPEN_S, DOOR_DURATION_S, BENCH_S = 120.0, 25.0, 900.0
+
+
+def bench_scenario(scenario: Any, duration_s: float = BENCH_S) -> Any:
+    """``scenario`` with a warm cabin and an early door event, so both layers solve.
+
+    Initial state near the set point (the lower layer's regime: it acts on door events of
+    a warmed-up cabin), door 4 open at DOOR_OPEN_S for DOOR_DURATION_S with one passenger
+    boarding (as in the case study, where it opens at 2394 s), ``duration_s`` long [s].
+    """
+    from ev_climate_plant.config import Scenario
+
+    data = scenario.model_dump()
+    data.update(duration_s=duration_s,
+                door_events=[dict(time_s=DOOR_OPEN_S, duration_s=DOOR_DURATION_S, section=4,
+                                  passengers_boarding=1)],
+                initial=dict(section_c=[22.5] * 4, body_c=12.0, heated_air_c=40.0,
+                             coolant_c=[50.0, 45.0, 40.0, 45.0], battery_c=14.0, soc=0.8))
+    return Scenario.model_validate(data)
+
+
+#: Closed loops of the layer benchmark: label -> solver of (upper, lower), True = plain.
+LOOPS = {"fast": (False, False), "plain": (True, True),
+         "upper_fast": (False, True), "lower_fast": (True, False)}
+
+
 def layer_benchmark(vehicle: Any, scenario: Any, until_s: float | None, log) -> dict:
-    """Fast path vs plain IPOPT over the hierarchical closed loop of the case study."""
+    """Fast path vs plain IPOPT over hierarchical closed loops of ``scenario``.
+
+    Solve times: every solve of the all-fast loop (the nodes' configuration) and of the
+    all-plain loop. Cost difference of a layer: the loop in which only that layer is fast
+    against the all-plain loop, so each figure measures that layer's solver alone (the
+    lower layer's cost also depends on the coolant flows the upper layer chose); the
+    all-fast loop's difference is reported too (``..._both_fast``).
+    """
     from ev_climate_mpc.closed_loop import run_closed_loop
 
     runs, walls = {}, {}
-    for label, solver in (("fast", {}), ("plain", {"plain": True})):
-        log(f"closed loop, hierarchical, {label} solver ...")
+    for label, (up_plain, lo_plain) in LOOPS.items():
+        log(f"closed loop, hierarchical, {label} ...")
         t0 = time.perf_counter()
         runs[label] = run_closed_loop("hierarchical", vehicle, scenario, until_s=until_s,
-                                      solver=solver)
+                                      upper_solver={"plain": up_plain},
+                                      lower_solver={"plain": lo_plain})
         walls[label] = time.perf_counter() - t0
     costs = {k: closed_loop_costs(r, vehicle, scenario) for k, r in runs.items()}
-    out = {}
+    out: dict[str, Any] = {}
     for layer in ("upper", "lower"):
-        fast, plain = (runs[k] for k in ("fast", "plain"))
+        fast, plain = runs["fast"], runs["plain"]
         idx_f, idx_p = _solve_steps(fast, layer), _solve_steps(plain, layer)
         st = _stats_ms(fast[f"{layer}_solve_time_s"][idx_f])
-        plain_median = _stats_ms(plain[f"{layer}_solve_time_s"][idx_p])["median_ms"]
-        c_f, c_p = costs["fast"][layer], costs["plain"][layer]
-        out[layer] = {**st, "plain_median_ms": plain_median,
-                      "plain_p99_ms": _stats_ms(plain[f"{layer}_solve_time_s"][idx_p])["p99_ms"],
-                      "speedup_vs_plain": plain_median / st["median_ms"],
-                      "closed_loop_cost_rel_diff": (c_f - c_p) / c_p if c_p else 0.0,
-                      "closed_loop_cost": c_f, "plain_closed_loop_cost": c_p,
-                      "solves": int(idx_f.size),
-                      "iterations_mean": float(np.mean(fast[f"{layer}_iterations"][idx_f]))
-                      if idx_f.size else 0.0,
-                      "plain_iterations_mean": float(np.mean(plain[f"{layer}_iterations"][idx_p]))
-                      if idx_p.size else 0.0,
-                      "fallbacks": int(fast[f"{layer}_fallback_count"][-1])}
+        st_p = _stats_ms(plain[f"{layer}_solve_time_s"][idx_p])
+        c_p = costs["plain"][layer]
+        c_alone, c_both = costs[f"{layer}_fast"][layer], costs["fast"][layer]
+        out[layer] = {**st, "plain_median_ms": st_p["median_ms"], "plain_p99_ms": st_p["p99_ms"],
+                      "speedup_vs_plain": st_p["median_ms"] / st["median_ms"],
+                      "closed_loop_cost_rel_diff": _rel(c_alone, c_p),
+                      "closed_loop_cost_rel_diff_both_fast": _rel(c_both, c_p),
+                      "closed_loop_cost": c_alone, "plain_closed_loop_cost": c_p,
+                      "solves": int(idx_f.size), "plain_solves": int(idx_p.size),
+                      "iterations_mean": _mean(fast[f"{layer}_iterations"][idx_f]),
+                      "plain_iterations_mean": _mean(plain[f"{layer}_iterations"][idx_p]),
+                      "fallbacks": int(fast[f"{layer}_fallback_count"][-1]),
+                      "plain_fallbacks": int(plain[f"{layer}_fallback_count"][-1])}
     out["closed_loop_wall_s"] = walls
+    window = f"first {until_s:g} s of " if until_s else ""
+    out["method"] = (f"closed loops over the {window}bench scenario ({scenario.duration_s:g} s, "
+                     f"door 4 open at {DOOR_OPEN_S:g} s for {DOOR_DURATION_S:g} s); times: "
+                     "every solve of the all-fast and the all-plain loop; cost diff of a "
+                     "layer: loop with only that layer fast vs the all-plain loop")
     return out
+
+
+def _rel(value: float, reference: float) -> float:
+    return (value - reference) / reference if reference else 0.0
+
+
+def _mean(a: np.ndarray) -> float:
+    return float(np.mean(a)) if np.size(a) else 0.0
 
 
 def _door_observation(vehicle: Any, scenario: Any):
@@ -271,15 +327,17 @@ def machine() -> str:
 
 def table(result: dict) -> str:
     """Human-readable summary of ``result``."""
-    lines = [f"machine: {result['machine']}", f"solver backend: {result['backend']}", "",
+    lines = [f"machine: {result['machine']}", f"solver backend: {result['backend']}",
+             f"method: {result['method']}", "",
              f"{'layer':<6} {'median':>8} {'p95':>8} {'p99':>8} {'max':>8} {'iter':>5} "
-             f"{'plain med':>10} {'speedup':>8} {'cost diff':>10}"]
+             f"{'plain med':>10} {'speedup':>8} {'cost diff':>10} {'both fast':>10}"]
     for layer in ("upper", "lower"):
         r = result[layer]
         lines.append(f"{layer:<6} {r['median_ms']:8.2f} {r['p95_ms']:8.2f} {r['p99_ms']:8.2f} "
                      f"{r['max_ms']:8.2f} {r['iterations_mean']:5.1f} "
                      f"{r['plain_median_ms']:10.2f} {r['speedup_vs_plain']:7.1f}x "
-                     f"{100 * r['closed_loop_cost_rel_diff']:9.3f}%")
+                     f"{100 * r['closed_loop_cost_rel_diff']:9.3f}% "
+                     f"{100 * r['closed_loop_cost_rel_diff_both_fast']:9.3f}%")
     lines += ["", "(times in ms per control step)", "", "horizon  " + "  ".join(
         f"{n:>7}" for n in HORIZONS)]
     for layer in ("upper", "lower"):
@@ -313,7 +371,7 @@ def main(argv: list[str] | None = None) -> int:
     backend = UpperOcp(vehicle, scenario).ocp.backend
     result: dict[str, Any] = {"machine": machine(), "backend": backend,
                               "setup_s": time.perf_counter() - t0}
-    result.update(layer_benchmark(vehicle, scenario, args.until, log))
+    result.update(layer_benchmark(vehicle, bench_scenario(scenario), args.until, log))
     result["horizon_scaling"] = horizon_scaling(vehicle, scenario, 30, log)
     if not args.no_graph:
         rtf, wall, rss = graph_runs(CONTROLLERS, log)
