@@ -28,13 +28,13 @@ import dataclasses
 import functools
 import math
 import sys
+import time
 from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
 
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.exceptions import ParameterException
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from ev_climate_msgs.msg import (
@@ -42,7 +42,7 @@ from ev_climate_msgs.msg import (
     SectionAirflowCommand, VehicleState,
 )
 from ev_climate_plant.config import ConfigError, load_scenario, load_vehicle_params
-from ev_climate_plant.node_main import run_node
+from ev_climate_plant.node_main import declare_parameters, run_node
 from ev_climate_plant.observation import Observation
 from ev_climate_plant.plant_node import COMMAND_QOS, DOOR_QOS, STATE_QOS, TOPICS
 from ev_climate_plant.ros_lean import lean_node_kwargs, lean_publisher, lean_subscription
@@ -79,6 +79,9 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     # lockstep plant waits for the answer anyway; use it for real-time operation.
     "solve_budget_s": (0.0, "MPC layers: wall time a step may take before the fallback answers it [s], "
                             ">= 0, 0 = no budget; keep it below the plant's command_timeout_s"),
+    "command_subscribers": (1, "listen to the plant once each command publisher has this many readers [-]"),
+    "status_subscribers": (0, "... and the status publisher this many (a recorder: 1) [-]"),
+    "startup_timeout_s": (60.0, "... or after this much wall time [s]"),
     "force_solver_failure_from_s": (-1.0, "fault injection for tests: every NMPC solve of this layer from this "
                                           "simulated time on fails [s]; < 0 = never (the default)"),
 }
@@ -147,7 +150,7 @@ class ControllerNode(Node):
 
     def __init__(self, node_name: str = "controller", **kwargs) -> None:
         super().__init__(node_name, **lean_node_kwargs(kwargs))
-        self._declare_parameters()
+        declare_parameters(self, PARAMETERS)
         get = lambda name: self.get_parameter(name).value  # noqa: E731
         self.controller_name, self.layer_name = str(get("controller")), str(get("layer"))
         if self.controller_name not in CONTROLLER_NAMES:
@@ -180,20 +183,28 @@ class ControllerNode(Node):
         self.pub_coolant = lean_publisher(self, CoolantFlowCommand, TOPICS["coolant_cmd"], COMMAND_QOS)
         self.pub_airflow = lean_publisher(self, SectionAirflowCommand, TOPICS["airflow_cmd"], COMMAND_QOS)
         self.pub_status = lean_publisher(self, ControllerStatus, "/control/status", COMMAND_QOS)
+        # Listen to the plant only once every expected reader of our answers is matched: the plant
+        # starts when the controllers listen, so nothing it triggers can go unrecorded.
+        self._readers = {pub: int(get(param)) for pub, param in (
+            (self.pub_coolant if "coolant" in LAYER_OUTPUTS[self.layer_name] else None, "command_subscribers"),
+            (self.pub_airflow if "airflow" in LAYER_OUTPUTS[self.layer_name] else None, "command_subscribers"),
+            (self.pub_status, "status_subscribers")) if pub is not None}
+        self._startup_deadline = time.monotonic() + float(get("startup_timeout_s"))
+        self._startup_timer = self.create_timer(0.01, self._listen_when_matched,
+                                                clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _listen_when_matched(self) -> None:
+        matched = all(pub.get_subscription_count() >= n for pub, n in self._readers.items())
+        if not matched and time.monotonic() < self._startup_deadline:
+            return
+        if not matched:
+            self.get_logger().warning("starting before every reader of the commands matched")
+        self.destroy_timer(self._startup_timer)
         for kind, msg_type in _STATE_TYPES.items():
             lean_subscription(self, msg_type, TOPICS[kind], lambda m, kind=kind: self._on_state(kind, m), STATE_QOS)
         # Door events are logged for the status; decisions use the step-synchronous door flags
         # of CabinState so that runs are deterministic.
         lean_subscription(self, DoorEvent, TOPICS["door"], lambda m: self.door_events.append(m), DOOR_QOS)
-
-    def _declare_parameters(self) -> None:
-        """Declare PARAMETERS; an override of the wrong type becomes a one-line ConfigError."""
-        for name, (default, description) in PARAMETERS.items():
-            descriptor = ParameterDescriptor(description=description, dynamic_typing=isinstance(default, float))
-            try:
-                self.declare_parameter(name, default, descriptor)
-            except ParameterException as exc:
-                raise ConfigError("parameters", name, str(exc), f"a {type(default).__name__}") from None
 
     def _inject_solver_failure(self, from_s: float) -> None:
         """From ``from_s`` on, every solve of an MPC layer reports failure (the solver still runs).

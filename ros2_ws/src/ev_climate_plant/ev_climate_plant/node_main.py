@@ -1,4 +1,4 @@
-"""The ``main()`` shared by the graph's node processes: init, build, spin, clean exit.
+"""What the graph's node processes share: parameter declaration and ``main()``.
 
 A configuration error while building the node is a one-line message and exit code 2 (no
 traceback); Ctrl-C and an external shutdown end the process cleanly.
@@ -10,6 +10,8 @@ import time
 from collections.abc import Callable
 
 import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -50,3 +52,17 @@ def run_node(prog: str, make_node: Callable[[], Node], args: list[str] | None = 
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def declare_parameters(node: Node, table: dict[str, tuple[object, str]]) -> None:
+    """Declare ``table`` (name -> (default, description with unit)) on ``node``.
+
+    Float parameters also take integers (``-p factor:=50``); an override of the wrong type
+    becomes a one-line ConfigError.
+    """
+    for name, (default, description) in table.items():
+        descriptor = ParameterDescriptor(description=description, dynamic_typing=isinstance(default, float))
+        try:
+            node.declare_parameter(name, default, descriptor)
+        except ParameterException as exc:
+            raise ConfigError("parameters", name, str(exc), f"a {type(default).__name__}") from None

@@ -18,8 +18,6 @@ import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -30,7 +28,7 @@ from ev_climate_msgs.msg import (
 )
 
 from .config import ConfigError, load_scenario, load_vehicle_params
-from .node_main import run_node
+from .node_main import declare_parameters, run_node
 from .ros_lean import lean_node_kwargs, lean_publisher, lean_subscription
 from .ros_messages import all_finite, plant_messages, stamp_ns, to_time
 from .simulator import PlantSimulator
@@ -73,7 +71,7 @@ class PlantNode(Node):
 
     def __init__(self, node_name: str = "plant", **kwargs) -> None:
         super().__init__(node_name, **lean_node_kwargs(kwargs))
-        self._declare_parameters()
+        declare_parameters(self, PARAMETERS)
         get = lambda name: self.get_parameter(name).value  # noqa: E731
         scenario = load_scenario(get("scenario_file") or None)
         vehicle = load_vehicle_params(get("vehicle_file") or None)
@@ -126,15 +124,6 @@ class PlantNode(Node):
             self.create_timer(0.002, self._lockstep_watchdog)
         else:
             self.create_timer(self.sim.step_s / real_time_factor, self._realtime_tick)
-
-    def _declare_parameters(self) -> None:
-        """Declare PARAMETERS; an override of the wrong type becomes a one-line ConfigError."""
-        for name, (default, description) in PARAMETERS.items():
-            descriptor = ParameterDescriptor(description=description, dynamic_typing=isinstance(default, float))
-            try:
-                self.declare_parameter(name, default, descriptor)
-            except ParameterException as exc:
-                raise ConfigError("parameters", name, str(exc), f"a {type(default).__name__}") from None
 
     def _number(self, name: str, positive: bool = False) -> float:
         """A float parameter that must be finite and >= 0 (> 0 with ``positive``)."""
@@ -235,9 +224,15 @@ class PlantNode(Node):
         self.get_logger().info(f"scenario done at t = {self.sim.t_s:.0f} s: {self.counters}")
 
     # ------------------------------------------------------------------ timers
+    def _readers(self, topic: str) -> int:
+        """Readers of ``topic``: matched to our own publisher where we publish it (the writer's
+        view is what delivery needs), else the graph's subscription count."""
+        own = next((pub for pub in self.pub.values() if pub.topic_name == topic), None)
+        return own.get_subscription_count() if own is not None else self.count_subscribers(topic)
+
     def _ready_to_start(self) -> bool:
         now = time.monotonic()
-        if self._listeners_since is None and all(self.count_subscribers(t) >= n for t, n in self._wait_for.items()):
+        if self._listeners_since is None and all(self._readers(t) >= n for t, n in self._wait_for.items()):
             self._listeners_since = now
         if self._listeners_since is not None and now - self._listeners_since >= self._startup_grace_s:
             return True

@@ -39,11 +39,14 @@ class NodeSpec:
         return args
 
 
-def controller_nodes(controller: str, scenario_file: str, vehicle_file: str, tuning_file: str = "") -> list[NodeSpec]:
+def controller_nodes(controller: str, scenario_file: str, vehicle_file: str, tuning_file: str = "",
+                     with_recorder: bool = True) -> list[NodeSpec]:
     """The controller layers of ``controller`` as node specs."""
+    recorder = 1 if with_recorder else 0
     return [NodeSpec(f"{controller}_{layer}", "ev_climate_mpc.controller_node",
                      {"controller": controller, "layer": layer, "scenario_file": scenario_file,
-                      "vehicle_file": vehicle_file, "tuning_file": tuning_file, "use_sim_time": True})
+                      "vehicle_file": vehicle_file, "tuning_file": tuning_file, "use_sim_time": True,
+                      "command_subscribers": 1 + recorder, "status_subscribers": recorder})
             for layer in CONTROLLER_LAYERS[controller]]
 
 
