@@ -221,10 +221,21 @@ def test_solve_over_budget_is_served_by_the_fallback_in_time(ros_context, tmp_pa
     end = 300
     scenario = write_scenario(tmp_path / "s.yaml", duration_s=float(end), door_at_s=None)
     upper = controller(ros_context, scenario, "hierarchical", "upper", solve_budget_s=0.3)
-    solve = upper.layer.core._solve
-    upper.layer.core._solve = lambda obs, u: (time.sleep(0.8) if obs.t_s == 20.0 else None, solve(obs, u))[1]
     listener = Listener(ros_context)
     plant_node_ = plant(ros_context, scenario, wait_for_subscribers=2, command_timeout_s=2.0)
+    solve = upper.layer.core._solve
+
+    def slow_at_20_s(obs, u):
+        """The solve of t = 20 s outlasts its budget until the plant reached t = 60 s (at least
+        0.5 s): late by steps, not by a wall time whose step count depends on the machine."""
+        if obs.t_s == 20.0:
+            started = time.monotonic()
+            while (plant_node_.sim.t_s < 60.0 or time.monotonic() - started < 0.5) \
+                    and time.monotonic() - started < 20.0:  # a stalled plant fails below, not here
+                time.sleep(0.005)
+        return solve(obs, u)
+
+    upper.layer.core._solve = slow_at_20_s
     with spinning(ros_context, upper, controller(ros_context, scenario, "hierarchical", "lower"), listener,
                   plant_node_) as executor:
         run_plant(executor, plant_node_, delivered=lambda: len(listener.coolant) == end + 1
