@@ -7,12 +7,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-# Layers (one node each) that make up each controller; see ev_climate_mpc.controller_node.
-CONTROLLER_LAYERS: dict[str, tuple[str, ...]] = {
-    "hierarchical": ("upper", "lower"),
-    "single_layer": ("upper", "lower"),   # its "lower" node only publishes the fixed split
-    "rule_based": ("rule",),
-}
+# The layers (one node each) of every controller, defined once beside make_layer.
+from ev_climate_mpc.controllers import CONTROLLER_LAYERS
+
+__all__ = ["CONTROLLER_LAYERS", "NodeSpec", "controller_nodes", "plant_node"]
+
 STATE_TOPICS = ("/plant/cabin", "/plant/coolant", "/plant/battery", "/plant/vehicle")
 COMMAND_TOPICS = ("/control/coolant_flows", "/control/section_airflows")
 
