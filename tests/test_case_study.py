@@ -20,15 +20,18 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 
+from ev_climate_bag.records import BagError
+from ev_climate_bag.recovery import recover_bag
+from ev_climate_bag.replay import Player
 from ev_climate_mpc.controller_node import ControllerNode
 from ev_climate_msgs.msg import CabinState, CoolantFlowCommand, SectionAirflowCommand
-from ev_climate_plant.plant_node import COMMAND_QOS
-from ev_climate_plant.ros_messages import stamp_ns
-from ev_climate_tools.replay import Player
+from ev_climate_ros.conversions import stamp_ns
+from ev_climate_ros.topics import COMMAND_QOS, STATE_KINDS, TOPICS
 
 from scenarios import write_scenario
 
 CONTROLLERS = ("hierarchical", "single_layer", "rule_based")
+PLANT_STATE_TOPICS = tuple(TOPICS[kind] for kind in STATE_KINDS)
 DURATION_S, DOOR_AT_S, DOOR_S = 100.0, 30.0, 20.0
 STEPS = int(DURATION_S) + 1  # states 0..DURATION_S, one per 1 s step
 
@@ -66,8 +69,8 @@ def test_results_layout(study: Path) -> None:
     assert len(list((study / "figures").glob("*.png"))) >= 5
     metrics = json.loads((study / "metrics.json").read_text())
     assert set(metrics["controllers"]) == set(CONTROLLERS)
-    assert metrics["paper_pct"]["section4_drop"] == {"vs_single_layer": 46.96, "vs_rule_based": 51.33}
-    assert set(metrics["reductions_pct"]) == {"section4_drop", "max_section_gap", "mean_cabin_overshoot"}
+    assert metrics["paper_pct"]["door_section_drop"] == {"vs_single_layer": 46.96, "vs_rule_based": 51.33}
+    assert set(metrics["reductions_pct"]) == {"door_section_drop", "max_section_gap", "mean_cabin_overshoot"}
     assert not list(study.parent.glob(".out.partial-*"))
 
 
@@ -75,10 +78,9 @@ def test_bags_hold_every_step_in_both_readers(study: Path) -> None:
     for controller in CONTROLLERS:
         bag = study / controller
         by_mcap = _mcap_messages(bag)
-        for topic in ("/plant/cabin", "/plant/coolant", "/plant/battery", "/plant/vehicle",
-                      "/control/coolant_flows", "/control/section_airflows"):
+        for topic in (*PLANT_STATE_TOPICS, TOPICS["coolant_cmd"], TOPICS["airflow_cmd"]):
             assert len(by_mcap[topic]) == STEPS, (controller, topic)
-        assert len(by_mcap["/plant/door"]) == 2
+        assert len(by_mcap[TOPICS["door"]]) == 2
         with AnyReader([bag]) as reader:
             counts: dict[str, int] = {}
             for connection, _, raw in reader.messages():
@@ -90,7 +92,7 @@ def test_bags_hold_every_step_in_both_readers(study: Path) -> None:
 def test_hierarchical_and_single_layer_coincide_until_the_door_opens(study: Path) -> None:
     temps = {}
     for controller in ("hierarchical", "single_layer"):
-        cabin = [deserialize_message(raw, CabinState) for raw in _mcap_messages(study / controller)["/plant/cabin"]]
+        cabin = [deserialize_message(raw, CabinState) for raw in _mcap_messages(study / controller)[TOPICS["cabin"]]]
         temps[controller] = np.array([c.section_temperature_c for c in sorted(cabin, key=lambda c: c.header.stamp.sec)])
     before = int(DOOR_AT_S)
     assert np.array_equal(temps["hierarchical"][:before + 1], temps["single_layer"][:before + 1])
@@ -130,15 +132,15 @@ def test_invalid_scenario_file_names_the_field(tmp_path: Path) -> None:
     assert not out.exists()
 
 
-PLANT_TOPICS = ["/plant/cabin", "/plant/coolant", "/plant/battery", "/plant/vehicle", "/plant/door"]
+PLANT_TOPICS = [*PLANT_STATE_TOPICS, TOPICS["door"]]
 
 
 def _recorded_commands(bag: Path) -> dict[str, dict[int, tuple[float, ...]]]:
     """Commands of a bag by topic and stamp [ns]."""
     messages = _mcap_messages(bag)
     out = {}
-    for topic, msg_type, fields in (("/control/coolant_flows", CoolantFlowCommand, ("battery_flow_kg_s", "cabin_flow_kg_s")),
-                                    ("/control/section_airflows", SectionAirflowCommand, ("airflow_kg_s",))):
+    for topic, msg_type, fields in ((TOPICS["coolant_cmd"], CoolantFlowCommand, ("battery_flow_kg_s", "cabin_flow_kg_s")),
+                                    (TOPICS["airflow_cmd"], SectionAirflowCommand, ("airflow_kg_s",))):
         out[topic] = {}
         for raw in messages[topic]:
             msg = deserialize_message(raw, msg_type)
@@ -164,9 +166,9 @@ def test_replayed_plant_topics_drive_a_fresh_controller_to_the_recorded_commands
         Parameter("scenario_file", value=scenario)]) for layer in ("upper", "lower")]
     listener = Node("replay_listener", context=ros_context)
     replayed: dict[str, dict[int, tuple[float, ...]]] = {topic: {} for topic in recorded}
-    listener.create_subscription(CoolantFlowCommand, "/control/coolant_flows", lambda m: replayed["/control/coolant_flows"].__setitem__(
+    listener.create_subscription(CoolantFlowCommand, TOPICS["coolant_cmd"], lambda m: replayed[TOPICS["coolant_cmd"]].__setitem__(
         stamp_ns(m.header.stamp), _flat(m, ("battery_flow_kg_s", "cabin_flow_kg_s"))), COMMAND_QOS)
-    listener.create_subscription(SectionAirflowCommand, "/control/section_airflows", lambda m: replayed["/control/section_airflows"].__setitem__(
+    listener.create_subscription(SectionAirflowCommand, TOPICS["airflow_cmd"], lambda m: replayed[TOPICS["airflow_cmd"]].__setitem__(
         stamp_ns(m.header.stamp), _flat(m, ("airflow_kg_s",))), COMMAND_QOS)
     executor = SingleThreadedExecutor(context=ros_context)
     for node in (*layers, listener, player):
@@ -205,6 +207,16 @@ def _without_wall_times(tree):
     return tree
 
 
+def _flushed_messages(tmp_path: Path, controller: str) -> int:
+    """Messages of the complete chunks a running recorder has flushed into the staged bag."""
+    scratch = tmp_path / "probe"
+    shutil.rmtree(scratch, ignore_errors=True)
+    try:
+        return recover_bag(next(tmp_path.glob(f".out.partial-*/{controller}")), scratch)
+    except (StopIteration, BagError):  # not started yet
+        return 0
+
+
 def test_ctrl_c_leaves_closed_readable_bags_and_no_metrics(tmp_path: Path) -> None:
     scenario = write_scenario(tmp_path / "long.yaml", duration_s=2000.0, door_at_s=None)
     out = tmp_path / "out"
@@ -214,9 +226,8 @@ def test_ctrl_c_leaves_closed_readable_bags_and_no_metrics(tmp_path: Path) -> No
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
         deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not list(tmp_path.glob(".out.partial-*/rule_based/*.mcap")):
-            time.sleep(0.2)
-        time.sleep(3.0)  # mid-run
+        while time.monotonic() < deadline and _flushed_messages(tmp_path, "rule_based") <= 10:
+            time.sleep(0.2)  # until the run is under way: its recorder has flushed messages
         runner.send_signal(signal.SIGINT)
         _, stderr = runner.communicate(timeout=60)
     finally:

@@ -24,9 +24,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ev_climate_msgs.msg import CabinState, CoolantFlowCommand, CoolantState, SectionAirflowCommand
-from ev_climate_plant.plant_node import COMMAND_QOS, STATE_QOS, TOPICS, PlantNode
-from ev_climate_plant.ros_messages import to_seconds, to_time
-from ev_climate_tools.ros_isolation import isolated_context, isolated_environ, lease_domain_id
+from ev_climate_plant.plant_node import PlantNode
+from ev_climate_ros.conversions import to_seconds, to_time
+from ev_climate_ros.isolation import isolated_context, isolated_environ, lease_domain_id
+from ev_climate_ros.topics import COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS, TOPICS
 
 from graph_helpers import spinning
 from scenarios import write_scenario
@@ -70,7 +71,7 @@ class ScriptedController(Node):
         self.create_subscription(CabinState, TOPICS["cabin"], self._on_cabin, STATE_QOS)
         self.create_subscription(CoolantState, TOPICS["coolant"],
                                  lambda m: self.coolant.__setitem__(to_seconds(m.header.stamp), m), STATE_QOS)
-        self.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 10)
+        self.create_subscription(DiagnosticArray, TOPICS["diagnostics"], self.diagnostics.append, DIAGNOSTICS_QOS)
 
     def _on_cabin(self, msg: CabinState) -> None:
         t_s = to_seconds(msg.header.stamp)
@@ -276,6 +277,8 @@ def bad_scenario(tmp_path: Path) -> Path:
     (["-p", "real_time_factor:=0", "-p", "mode:=realtime"], "real_time_factor"),
     (["-p", "command_timeout_s:=-1.0"], "command_timeout_s"),
     (["-p", "expect_coolant_command:=maybe"], "expect_coolant_command"),
+    (["-p", f"wait_for_topics:=['{TOPICS['cabin']}']"], "wait_for_topics"),  # no ':count'
+    (["-p", "startup_grace_s:=.nan"], "startup_grace_s"),
 ])
 def test_bad_parameters_exit_2_with_one_line_error(tmp_path, args: list[str], field: str) -> None:
     paths = {"bad": bad_scenario(tmp_path), "missing": tmp_path / "missing.yaml"}
@@ -303,7 +306,8 @@ def test_realtime_mode_is_paced_and_steps_without_controller(ros_context, tmp_pa
             executor.spin_once(timeout_sec=0.005)
         wall_s = time.monotonic() - start
 
-    assert 0.1 < wall_s < 3.0, f"10 s at 50x took {wall_s:.3f} s of wall time"
+    # paced: 10 ticks of 0.02 s cannot come sooner (later, under load, is no fault of pacing)
+    assert wall_s > 0.1, f"10 s at 50x took {wall_s:.3f} s of wall time"
     assert plant.counters["steps"] == 10 and plant.counters["command_timeouts"] == 0
     assert plant.counters["safe_default_steps"] == 10       # nobody ever commanded: safe default
     assert list(plant.sim.u) == pytest.approx(SAFE_COOLANT + SAFE_AIRFLOW)

@@ -10,7 +10,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ev_climate_msgs.msg import CabinState, CoolantFlowCommand, DoorEvent, SectionAirflowCommand
-from ev_climate_plant.plant_node import COMMAND_QOS, DOOR_QOS, STATE_QOS, PlantNode
+from ev_climate_plant.plant_node import PlantNode
+from ev_climate_ros.topics import COMMAND_QOS, DOOR_QOS, STATE_QOS, TOPICS
 
 from scenarios import write_scenario
 
@@ -20,13 +21,13 @@ class ConstantController(Node):
 
     def __init__(self, context, nan_at_s: float | None = None) -> None:
         super().__init__("test_controller", context=context)
-        self.coolant = self.create_publisher(CoolantFlowCommand, "/control/coolant_flows", COMMAND_QOS)
-        self.airflow = self.create_publisher(SectionAirflowCommand, "/control/section_airflows", COMMAND_QOS)
+        self.coolant = self.create_publisher(CoolantFlowCommand, TOPICS["coolant_cmd"], COMMAND_QOS)
+        self.airflow = self.create_publisher(SectionAirflowCommand, TOPICS["airflow_cmd"], COMMAND_QOS)
         self.cabin: list[CabinState] = []
         self.doors: list[DoorEvent] = []
         self.nan_at_s = nan_at_s
-        self.create_subscription(CabinState, "/plant/cabin", self._on_cabin, STATE_QOS)
-        self.create_subscription(DoorEvent, "/plant/door", self.doors.append, DOOR_QOS)
+        self.create_subscription(CabinState, TOPICS["cabin"], self._on_cabin, STATE_QOS)
+        self.create_subscription(DoorEvent, TOPICS["door"], self.doors.append, DOOR_QOS)
 
     def _on_cabin(self, msg: CabinState) -> None:
         self.cabin.append(msg)

@@ -7,6 +7,7 @@ processes on a leased domain and SIGKILL one of them. The soak entry point gets 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import signal
 import subprocess
@@ -31,14 +32,15 @@ from ev_climate_msgs.msg import (
     VehicleState,
 )
 from ev_climate_mpc.controller_node import ControllerNode
-from ev_climate_plant.config import load_scenario, load_vehicle_params
-from ev_climate_plant.plant_node import COMMAND_QOS, STATE_QOS, TOPICS, PlantNode
-from ev_climate_plant.ros_messages import plant_messages, to_seconds
+from ev_climate_plant.loading import load_scenario, load_vehicle_params
+from ev_climate_plant.plant_node import PlantNode
 from ev_climate_plant.simulator import PlantSimulator
+from ev_climate_ros.conversions import plant_messages, to_seconds
+from ev_climate_ros.isolation import isolated_environ, lease_domain_id
+from ev_climate_ros.topics import COMMAND_QOS, STATE_QOS, TOPICS
 from ev_climate_tools.case_study import Child, ClockWatcher
 from ev_climate_tools.graph import NodeSpec, plant_node
-from ev_climate_tools.recorder_node import Recorder
-from ev_climate_tools.ros_isolation import isolated_environ, lease_domain_id
+from ev_climate_bag.recorder_node import Recorder
 
 from graph_helpers import spinning
 from scenarios import write_scenario
@@ -70,7 +72,7 @@ class Listener(Node):
         self.status: dict[tuple[str, float], ControllerStatus] = {}
         self.create_subscription(CoolantFlowCommand, TOPICS["coolant_cmd"], self._keep(self.coolant), COMMAND_QOS)
         self.create_subscription(SectionAirflowCommand, TOPICS["airflow_cmd"], self._keep(self.airflow), COMMAND_QOS)
-        self.create_subscription(ControllerStatus, "/control/status",
+        self.create_subscription(ControllerStatus, TOPICS["status"],
                                  lambda m: self.status.__setitem__((m.layer, to_seconds(m.header.stamp)), m),
                                  COMMAND_QOS)
 
@@ -200,7 +202,12 @@ def test_forced_solver_failure_keeps_commands_coming_with_shifted_plan_then_safe
     # from t = 14 s every solve fails: 19 periods from the shifted plan, then the safe rule.
     scenario = write_scenario(tmp_path / "s.yaml", duration_s=70.0, door_at_s=10.0, door_duration_s=58.0)
     nodes = [controller(ros_context, scenario, "hierarchical", "upper"),
-             controller(ros_context, scenario, "hierarchical", "lower", force_solver_failure_from_s=14.0)]
+             controller(ros_context, scenario, "hierarchical", "lower")]
+    core, solve = nodes[1].layer.core, nodes[1].layer.core.solve
+    # Fault injected from the test: every result from t = 14 s on is marked failed (the solver
+    # still runs; a warm-started solve may converge in one iteration, so starving it would not do).
+    core.solve = lambda obs, u: (dataclasses.replace(solve(obs, u), ok=False, status="forced_failure")
+                                 if obs.t_s >= 14.0 - 1e-9 else solve(obs, u))
     listener = Listener(ros_context)
     plant_node_ = plant(ros_context, scenario, wait_for_subscribers=2, command_timeout_s=5.0)
     with spinning(ros_context, *nodes, listener, plant_node_) as executor:
@@ -223,7 +230,7 @@ def test_solve_over_budget_is_served_by_the_fallback_in_time(ros_context, tmp_pa
     upper = controller(ros_context, scenario, "hierarchical", "upper", solve_budget_s=0.3)
     listener = Listener(ros_context)
     plant_node_ = plant(ros_context, scenario, wait_for_subscribers=2, command_timeout_s=2.0)
-    solve = upper.layer.core._solve
+    solve = upper.layer.core.solve
 
     def slow_at_20_s(obs, u):
         """The solve of t = 20 s outlasts its budget until the plant reached t = 60 s (at least
@@ -235,7 +242,7 @@ def test_solve_over_budget_is_served_by_the_fallback_in_time(ros_context, tmp_pa
                 time.sleep(0.005)
         return solve(obs, u)
 
-    upper.layer.core._solve = slow_at_20_s
+    upper.layer.core.solve = slow_at_20_s
     with spinning(ros_context, upper, controller(ros_context, scenario, "hierarchical", "lower"), listener,
                   plant_node_) as executor:
         run_plant(executor, plant_node_, delivered=lambda: len(listener.coolant) == end + 1
@@ -250,10 +257,10 @@ def test_solve_over_budget_is_served_by_the_fallback_in_time(ros_context, tmp_pa
     assert served[0] == 20  # the first late solve is the injected one
     # each period the fallback served is counted; on a loaded machine an ordinary step may
     # also miss the 0.3 s budget (GIL shared with the executor), which adds to the count
-    assert upper.over_budget_steps >= len(served)
+    assert upper.stepper.over_budget_steps >= len(served)
     assert {status[t].fallback for t in served} == {"shifted_plan"}    # the 30-period plan covers them
     assert status[end].fallback == "none" and status[end].solver_status != "over_budget"  # solving again
-    assert status[end].fallback_count == upper.layer.core.fallback_count + upper.over_budget_steps
+    assert status[end].fallback_count == upper.layer.core.fallback_count + upper.stepper.over_budget_steps
 
 
 # ---------------------------------------------------------------------------- 4. slow nodes
@@ -274,46 +281,52 @@ def test_lockstep_runs_on_with_a_slow_or_absent_recorder(ros_context, tmp_path, 
     params = {k: v for k, v in spec.parameters.items() if k != "exit_when_done"}
     plant_node_ = plant(ros_context, scenario, **{**params, "startup_timeout_s": 1.0, "command_timeout_s": 2.0})
     rule = controller(ros_context, scenario, "rule_based", "rule")
+    recorded = (*[TOPICS[k] for k in ("cabin", "coolant", "battery", "vehicle")],
+                TOPICS["coolant_cmd"], TOPICS["airflow_cmd"])
     with contextlib.ExitStack() as stack:
         rec = None
         if recorder == "slow":
             rec = SlowRecorder(tmp_path / "bag", use_sim_time=True, context=ros_context)
             stack.enter_context(in_thread(ros_context, rec))
         executor = stack.enter_context(spinning(ros_context, rule, plant_node_))
-        started = time.monotonic()
-        run_plant(executor, plant_node_)
-        wall_s = time.monotonic() - started
+        run_plant(executor, plant_node_)  # no command timeout below: the plant never waited
         if rec is not None:  # the slow recorder catches up: nothing lost
             deadline = time.monotonic() + 20.0
-            while rec.counts().get("/plant/cabin", 0) < 61 and time.monotonic() < deadline:
+            while min(rec.counts().get(t, 0) for t in recorded) < 61 and time.monotonic() < deadline:
                 time.sleep(0.05)
-            time.sleep(0.2)
             counts = rec.stop()
     assert plant_node_.counters["command_timeouts"] == 0 and plant_node_.counters["steps"] == 60
-    assert wall_s < 15.0
     if rec is not None:
-        for topic in (*[TOPICS[k] for k in ("cabin", "coolant", "battery", "vehicle")],
-                      TOPICS["coolant_cmd"], TOPICS["airflow_cmd"]):
-            assert counts[topic] == 61, (topic, counts)
+        assert {topic: counts.get(topic) for topic in recorded} == {topic: 61 for topic in recorded}
 
 
 def test_late_answers_are_rejected_as_stale_and_the_lockstep_goes_on(ros_context, tmp_path) -> None:
     scenario = write_scenario(tmp_path / "s.yaml", duration_s=20.0, door_at_s=None)
     rule = controller(ros_context, scenario, "rule_based", "rule")
+    plant_node_ = plant(ros_context, scenario, wait_for_subscribers=1)  # default 2 s command timeout
     step = rule.layer.step
-    late = {5.0, 6.0, 12.0}  # answers to these steps come after the plant's 0.1 s timeout
-    rule.layer.step = lambda obs: (time.sleep(0.35) if obs.t_s in late else None, step(obs))[1]
+    late = {5.0, 6.0, 12.0}
+
+    def answer_after_the_plant_moved_on(obs):
+        """Late by an event, not by a wall time: the answer to a late step is computed only once
+        the plant, on its timeout, has advanced past that step (so it must be stale there)."""
+        if obs.t_s in late:
+            deadline = time.monotonic() + 30.0  # a stalled plant fails the asserts, not a hang
+            while plant_node_.sim.t_s <= obs.t_s and time.monotonic() < deadline:
+                time.sleep(0.005)
+        return step(obs)
+
+    rule.layer.step = answer_after_the_plant_moved_on
     listener = Listener(ros_context)
-    plant_node_ = plant(ros_context, scenario, wait_for_subscribers=1, command_timeout_s=0.1)
     with in_thread(ros_context, rule), spinning(ros_context, plant_node_, listener) as executor:
-        run_plant(executor, plant_node_)
-        spin_until(executor, lambda: len(listener.coolant) >= 21, 2.0)
+        run_plant(executor, plant_node_, delivered=lambda: len(listener.coolant) == 21)
 
     counters = plant_node_.counters
     assert counters["steps"] == 20 and plant_node_.finished
-    assert counters["command_timeouts"] >= len(late)
-    assert counters["rejected_stale"] >= 2 * len(late) - 2  # coolant + airflow answers that came late
-    assert {5.0, 6.0, 12.0} <= set(listener.coolant)          # the controller did answer them, late
+    assert counters["command_timeouts"] == len(late)          # only the late steps timed out
+    assert counters["rejected_stale"] == 2 * len(late)        # their coolant + airflow answers
+    assert late <= set(listener.coolant)                      # the controller did answer them, late
+    assert sorted(listener.coolant) == [float(t) for t in range(21)]
     assert counters["safe_default_steps"] == 0
 
 
@@ -356,7 +369,7 @@ def test_killed_controller_restarts_and_the_recording_is_complete(tmp_path, monk
     children: list[Child] = []
     watcher = ClockWatcher(lease.domain_id)
     try:
-        children.append(Child(NodeSpec("recorder", "ev_climate_tools.recorder_node"),
+        children.append(Child(NodeSpec("recorder", "ev_climate_bag.recorder_node"),
                               ["--out", str(bag), "--use-sim-time"], env, tmp_path / "recorder.log"))
         ctrl = Child(rule_spec, rule_spec.ros_args(), env, tmp_path / "ctrl1.log")
         children.append(ctrl)

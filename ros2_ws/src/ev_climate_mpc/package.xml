@@ -11,6 +11,9 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>ev_climate_msgs</exec_depend>
   <exec_depend>ev_climate_plant</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-pydantic</exec_depend>
+  <exec_depend>ev_climate_ros</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

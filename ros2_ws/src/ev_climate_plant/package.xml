@@ -12,6 +12,9 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>ev_climate_msgs</exec_depend>
+  <!-- plant_node.py also imports ev_climate_ros (topics, conversions, runtime). It is not listed:
+       ev_climate_ros depends on this package's pure core (layouts, Observation, validation) and
+       colcon refuses a dependency cycle; the workspace always builds both. -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-pydantic</exec_depend>

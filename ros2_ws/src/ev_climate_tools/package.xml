@@ -3,7 +3,7 @@
 <package format="3">
   <name>ev_climate_tools</name>
   <version>0.1.0</version>
-  <description>Case-study runner, rosbag2-layout MCAP recorder and replayer, bag recovery and analysis (metrics, figures, report).</description>
+  <description>The paper's case study (runner, graph), its analysis (trajectory, metrics, figures, report), the benchmark and the soak test.</description>
   <maintainer email="maintainers@ev-climate.example.org">EV climate maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -13,6 +13,8 @@
   <exec_depend>ev_climate_msgs</exec_depend>
   <exec_depend>ev_climate_plant</exec_depend>
   <exec_depend>ev_climate_mpc</exec_depend>
+  <exec_depend>ev_climate_bag</exec_depend>
+  <exec_depend>ev_climate_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

@@ -14,14 +14,11 @@ setup(
     zip_safe=False,
     maintainer="EV climate maintainers",
     maintainer_email="maintainers@ev-climate.example.org",
-    description="Case-study runner, MCAP recorder/replayer, bag recovery and analysis.",
+    description="Case study runner and its analysis (metrics, figures, report), bench and soak.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "recorder = ev_climate_tools.recorder_node:main",
-            "replay = ev_climate_tools.replay:main",
             "report = ev_climate_tools.report:main",
-            "recover_bag = ev_climate_tools.recover_bag:main",
             "run_case_study = ev_climate_tools.case_study:main",
         ]
     },

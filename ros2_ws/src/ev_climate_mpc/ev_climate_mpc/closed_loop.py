@@ -6,13 +6,12 @@ from typing import Any, Optional
 import numpy as np
 
 from ev_climate_plant.simulator import PlantSimulator
+from ev_climate_ros.status import STATUS_FIELDS
 
-from .controllers import make_controller
+from .registry import make_controller
 
-#: Status fields recorded per layer as arrays (``<layer>_<field>``).
-STATUS_FIELDS = ("active", "solver_status", "iterations", "solve_time_s", "cost",
-                 "constraint_violation", "solve_count", "fallback", "fallback_count",
-                 "rejected_inputs", "max_slack")
+#: Status fields recorded per layer as arrays (``<layer>_<field>``): all but the names.
+RECORDED_FIELDS = tuple(f for f in STATUS_FIELDS if f not in ("controller", "layer"))
 
 
 def run_closed_loop(controller_name: str, vehicle: Any, scenario: Any,
@@ -22,7 +21,7 @@ def run_closed_loop(controller_name: str, vehicle: Any, scenario: Any,
     Returns arrays over the K plant steps: ``t`` [s] (step start), ``x`` (K+1, 12: states
     at the step starts plus the final one), ``u`` (K, 6) applied inputs [kg/s],
     ``door_open`` (K, 4), ``occupants`` (K, 4), and per layer ``<layer>_<field>`` for the
-    fields in ``STATUS_FIELDS`` (layer = upper, lower or rule).
+    fields in ``RECORDED_FIELDS`` (layer = upper, lower or rule).
     """
     sim = PlantSimulator(vehicle, scenario)
     ctrl = make_controller(controller_name, vehicle, scenario, **overrides)
@@ -38,8 +37,8 @@ def run_closed_loop(controller_name: str, vehicle: Any, scenario: Any,
         doors.append(obs.door_open)
         occ.append(obs.occupants)
         for st in statuses:
-            for f in STATUS_FIELDS:
-                status.setdefault(f"{st['layer']}_{f}", []).append(st[f])
+            for f in RECORDED_FIELDS:
+                status.setdefault(f"{st.layer}_{f}", []).append(getattr(st, f))
     out = {"t": np.asarray(t), "x": np.asarray(xs), "u": np.asarray(us),
            "door_open": np.asarray(doors, bool), "occupants": np.asarray(occ, int)}
     out.update({k: np.asarray(v) for k, v in status.items()})

@@ -15,25 +15,31 @@ the door will close. beta is normalised by m_total so it is independent of the b
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Annotated, Any, Sequence
 
 import casadi as ca
 import numpy as np
+from pydantic import BeforeValidator, Field
 
+from ev_climate_plant.layouts import N_SECTIONS, SECTION_DISTURBANCE, SECTION_STATE
+from ev_climate_plant.limits import airflow_share_bounds, solar_heat_w
 from ev_climate_plant.observation import Observation
-from ev_climate_plant.thermal_model import SectionModel, section_state
+from ev_climate_plant.physics.models import SectionModel, section_state
+from ev_climate_plant.validation import Expected
 
-from .solver import OcpSpec, SolveResult, SolverOptions, make_ocp
-from .upper_ocp import solar_heat_w
+from .ocp import make_ocp
+from .ocp.spec import OcpSpec, SolveResult, SolverOptions
+from .parameters import Parameters, non_negative_items
+
+#: The section temperatures t_s1..t_s4 in x_L: cost terms and soft lower bounds.
+_SECTIONS = SECTION_STATE.slice("sections")
 
 #: Finite stand-in for "no upper bound" on section temperatures [degC], packed into the
 #: parameter vector only: the layer declares one-sided soft bounds (``soft_upper=False``).
 NO_UPPER_BOUND_C = 1e3
 
 
-@dataclass(frozen=True)
-class LowerParams:
+class LowerParams(Parameters):
     """Tuning of the lower layer (defaults are assumptions unless a source is given).
 
     Attributes:
@@ -42,7 +48,8 @@ class LowerParams:
         alpha: per-section weights alpha_1..4 [-]; the paper's conclusion suggests a larger
             alpha_1 to protect the driver.
         beta: weight of the normalised rate penalty (du / m_total)^2 [-].
-        share_min, share_max: per-section bounds as fractions of the total air [-].
+        share_min, share_max: per-section bounds as fractions of the total air [-]; the
+            sections share the whole blower flow, so share_min <= 1/4 <= share_max.
         du_max_share: rate bound per period as a fraction of the total air [-].
         t_min_c: soft minimum section temperature [degC] (paper: state constraints that
             prevent large drops).
@@ -51,27 +58,19 @@ class LowerParams:
             ~7 s time constant, one 2 s RK4 step is stable and accurate.
     """
 
-    period_s: float = 2.0
-    horizon: int = 20
-    alpha: Sequence[float] = (1.0, 1.0, 1.0, 1.0)
-    beta: float = 10.0
-    share_min: float = 0.1
-    share_max: float = 0.55
-    du_max_share: float = 0.1
+    period_s: float = Field(2.0, gt=0)
+    horizon: int = Field(20, ge=1)
+    alpha: Annotated[list[float], BeforeValidator(non_negative_items),
+                     Expected("finite numbers >= 0")] = Field(
+        [1.0] * N_SECTIONS, min_length=N_SECTIONS, max_length=N_SECTIONS)
+    beta: float = Field(10.0, ge=0)
+    share_min: float = Field(0.1, ge=0, le=1 / N_SECTIONS)
+    share_max: float = Field(0.55, ge=1 / N_SECTIONS, le=1)
+    du_max_share: float = Field(0.1, gt=0, le=1)
     t_min_c: float = 15.0
-    slack_l1: float = 1e2
-    slack_l2: float = 1e2
-    substeps: int = 1
-
-
-def airflow_limits(vehicle: Any, scenario: Any,
-                   params: LowerParams) -> tuple[np.ndarray, np.ndarray]:
-    """Per-section bounds [kg/s]: shares of the blower flow, capped by the plant maximum."""
-    total = float(scenario.blower_flow_kg_s)
-    cap = float(vehicle.section_air_flow_max_kg_s)
-    lb = np.full(4, min(params.share_min * total, cap))
-    ub = np.full(4, min(params.share_max * total, cap))
-    return lb, ub
+    slack_l1: float = Field(1e2, ge=0)
+    slack_l2: float = Field(1e2, ge=0)
+    substeps: int = Field(1, ge=1)
 
 
 def door_signals(door_open: Sequence[bool]) -> tuple[np.ndarray, np.ndarray]:
@@ -82,19 +81,24 @@ def door_signals(door_open: Sequence[bool]) -> tuple[np.ndarray, np.ndarray]:
     simplification over a horizon much longer than the 3 s delay.
     """
     opened = np.asarray(door_open, float)
-    spill = np.zeros(4)
+    spill = np.zeros(N_SECTIONS)
     for k in np.flatnonzero(opened):
-        spill = np.maximum(spill, np.where(np.arange(4) == k, 0.0, 1.0))
+        spill = np.maximum(spill, np.where(np.arange(N_SECTIONS) == k, 0.0, 1.0))
     return opened, spill
 
 
 def lower_disturbance(obs: Observation, vehicle: Any, scenario: Any) -> np.ndarray:
-    """d_L in SECTION_DISTURBANCE_NAMES order from an observation (degC, m/s, W, 0/1)."""
+    """d_L in SECTION_DISTURBANCE order from an observation (degC, m/s, W, 0/1)."""
     opened, spill = door_signals(obs.door_open)
-    q_occ = vehicle.occupant_heat_w * np.asarray(obs.occupants, float)
-    tc2 = obs.state("tc2")
-    return np.concatenate([[obs.ambient_c, obs.speed_m_s, tc2], q_occ,
-                           [solar_heat_w(vehicle, scenario)], opened, spill])
+    d = SECTION_DISTURBANCE.zeros()
+    d[SECTION_DISTURBANCE.index("t_amb")] = obs.ambient_c
+    d[SECTION_DISTURBANCE.index("speed")] = obs.speed_m_s
+    d[SECTION_DISTURBANCE.index("tc2")] = obs.state("tc2")
+    d[SECTION_DISTURBANCE.slice("q_occ")] = vehicle.occupant_heat_w * np.asarray(obs.occupants, float)
+    d[SECTION_DISTURBANCE.index("q_sol")] = solar_heat_w(vehicle, scenario)
+    d[SECTION_DISTURBANCE.slice("door_open")] = opened
+    d[SECTION_DISTURBANCE.slice("door_spill")] = spill
+    return d
 
 
 def lower_stage_residual(alpha: Sequence[float], beta: float, total: float):
@@ -102,12 +106,12 @@ def lower_stage_residual(alpha: Sequence[float], beta: float, total: float):
     w = np.sqrt(np.asarray(alpha, float))
 
     def residual(x: ca.SX, u: ca.SX, du: ca.SX, cp: ca.SX) -> ca.SX:
-        return ca.vertcat(w * (x[0:4] - cp[0]), np.sqrt(beta) * du / total)
+        return ca.vertcat(w * (x[_SECTIONS] - cp[0]), np.sqrt(beta) * du / total)
     return residual
 
 
 class LowerOcp:
-    """The lower-layer OCP on the section model f_open of ``thermal_model``."""
+    """The lower-layer OCP on the section model f_open of ``ev_climate_plant.physics.models``."""
 
     def __init__(self, vehicle: Any, scenario: Any, params: LowerParams | None = None,
                  options: SolverOptions | None = None) -> None:
@@ -115,13 +119,13 @@ class LowerOcp:
         self.params = params or LowerParams()
         pr = self.params
         self.total = float(scenario.blower_flow_kg_s)
-        self.u_lb, self.u_ub = airflow_limits(vehicle, scenario, pr)
-        du = np.full(4, pr.du_max_share * self.total)
+        self.u_lb, self.u_ub = airflow_share_bounds(vehicle, scenario, pr.share_min, pr.share_max)
+        du = np.full(N_SECTIONS, pr.du_max_share * self.total)
         step = SectionModel(vehicle).step_function(pr.period_s, pr.substeps)
         spec = OcpSpec(step=step, horizon=pr.horizon,
                        stage_residual=lower_stage_residual(pr.alpha, pr.beta, self.total),
-                       n_cost_params=1, soft_idx=(0, 1, 2, 3), u_lb=self.u_lb, u_ub=self.u_ub,
-                       du_lb=-du, du_ub=du, slack_l1=pr.slack_l1, slack_l2=pr.slack_l2,
+                       n_cost_params=1, soft_idx=tuple(SECTION_STATE.indices(SECTION_STATE.groups["sections"])),
+                       u_lb=self.u_lb, u_ub=self.u_ub, du_lb=-du, du_ub=du, slack_l1=pr.slack_l1, slack_l2=pr.slack_l2,
                        input_sum=True, soft_upper=False)
         self.ocp = make_ocp(spec, options)
         self.ocp.set_input_sum_bounds(self.total, self.total)
@@ -136,5 +140,5 @@ class LowerOcp:
         pr = self.params
         u_prev = np.clip(np.asarray(u_prev, float), self.u_lb, self.u_ub)
         p = self.ocp.params(x0, u_prev, d, [self.scenario.setpoints.cabin_c],
-                            np.full(4, pr.t_min_c), np.full(4, NO_UPPER_BOUND_C))
+                            np.full(N_SECTIONS, pr.t_min_c), np.full(N_SECTIONS, NO_UPPER_BOUND_C))
         return self.ocp.solve(p, x0, u_prev)

@@ -9,18 +9,23 @@ actuator rate limits.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, Optional
 
 import numpy as np
+from pydantic import Field
 
+from ev_climate_plant.layouts import INPUT, N_SECTIONS
+from ev_climate_plant.limits import coolant_bounds, nominal_airflow, rate_limited, section_airflow_bounds
 from ev_climate_plant.observation import Observation
+from ev_climate_ros.status import RULE, LayerStatus
 
-from .solver import project_inputs
+from .parameters import Parameters
+from .plausibility import finite_observation
+
+_COOLANT, _AIRFLOW = INPUT.slice("coolant"), INPUT.slice("airflow")
 
 
-@dataclass(frozen=True)
-class RuleParams:
+class RuleParams(Parameters):
     """Rule-based tuning (assumptions: the paper gives the rule, not its numbers).
 
     Attributes:
@@ -38,24 +43,13 @@ class RuleParams:
     """
 
     t_bound_min_c: float = 15.0
-    hysteresis_k: float = 0.5
-    high_flow_kg_s: float = 0.25
-    low_flow_kg_s: float = 0.10
-    boost_share: float = 0.15
-    boost_hold_s: float = 300.0
-    coolant_slew_kg_s2: float = 0.0075
-    air_slew_kg_s2: float = 0.005
-
-
-def rate_limited(target: np.ndarray, previous: np.ndarray, max_step: np.ndarray,
-                 lb: np.ndarray, ub: np.ndarray, total: Optional[float] = None) -> np.ndarray:
-    """Move from ``previous`` towards ``target`` by at most ``max_step`` per component,
-    inside [lb, ub] and, with ``total``, keeping the sum equal to ``total`` [kg/s]."""
-    lo = np.maximum(lb, previous - max_step)
-    hi = np.minimum(ub, previous + max_step)
-    if np.any(lo > hi) or (total is not None and not lo.sum() <= total <= hi.sum()):
-        lo, hi = lb, ub  # rate limit cannot be met (previous input off bounds): bounds only
-    return project_inputs(target, lo, hi, total)
+    hysteresis_k: float = Field(0.5, ge=0)
+    high_flow_kg_s: float = Field(0.25, ge=0)
+    low_flow_kg_s: float = Field(0.10, ge=0)
+    boost_share: float = Field(0.15, ge=0, le=1)
+    boost_hold_s: float = Field(300.0, ge=0)
+    coolant_slew_kg_s2: float = Field(0.0075, gt=0)
+    air_slew_kg_s2: float = Field(0.005, gt=0)
 
 
 class CoolantRule:
@@ -75,6 +69,10 @@ class CoolantRule:
         hi, lo = pr.high_flow_kg_s, pr.low_flow_kg_s
         return np.array([hi, lo]) if self.battery_first else np.array([lo, hi])
 
+    def target_for(self, obs: Observation) -> np.ndarray:
+        """Target flows for an observation (the upper layer's safe rule) [kg/s]."""
+        return self.target(obs.state("t_bat"))
+
 
 class RuleBased:
     """Rule-based baseline controller: ``step(obs) -> (u6, status)``."""
@@ -83,14 +81,12 @@ class RuleBased:
         self.params = params or RuleParams()
         self.vehicle, self.scenario = vehicle, scenario
         self.total = float(scenario.blower_flow_kg_s)
-        self.nominal = self.total * np.asarray(scenario.nominal_split, float)
-        self.c_lb = np.zeros(2)
-        self.c_ub = np.full(2, float(vehicle.branch_flow_max_kg_s))
-        self.a_lb = np.zeros(4)
-        self.a_ub = np.full(4, float(vehicle.section_air_flow_max_kg_s))
+        self.nominal = nominal_airflow(scenario)
+        self.c_lb, self.c_ub, _ = coolant_bounds(vehicle)
+        self.a_lb, self.a_ub = section_airflow_bounds(vehicle)
         self.coolant = CoolantRule(self.params)
         self._occupants: Optional[np.ndarray] = None
-        self._boost_until = np.full(4, -np.inf)
+        self._boost_until = np.full(N_SECTIONS, -np.inf)
         self._last: Optional[np.ndarray] = None
         self.rejected = 0
 
@@ -111,32 +107,21 @@ class RuleBased:
         share = share + extra - self.params.boost_share * others / max(others.sum(), 1e-12)
         return self.total * np.clip(share, 0.0, 1.0)
 
-    def step(self, obs: Observation) -> tuple[np.ndarray, dict]:
-        """Command [m_b, m_c, m_a1..m_a4] [kg/s] and status for one plant step."""
+    def step(self, obs: Observation) -> tuple[np.ndarray, LayerStatus]:
+        """Command in INPUT order [m_b, m_c, m_a1..m_a4] [kg/s] and status for one plant step."""
         dt = float(self.scenario.step_s)
-        if not _finite(obs):
+        if not finite_observation(obs):
             self.rejected += 1
             u = self._last if self._last is not None else np.concatenate([[0, 0], self.nominal])
             return u.copy(), self._status()
         prev = np.asarray(obs.u_applied, float)
         pr = self.params
-        m = rate_limited(self.coolant.target(obs.state("t_bat")), prev[:2],
+        m = rate_limited(self.coolant.target_for(obs), prev[_COOLANT],
                          np.full(2, pr.coolant_slew_kg_s2 * dt), self.c_lb, self.c_ub)
-        a = rate_limited(self.air_target(obs), prev[2:], np.full(4, pr.air_slew_kg_s2 * dt),
+        a = rate_limited(self.air_target(obs), prev[_AIRFLOW], np.full(N_SECTIONS, pr.air_slew_kg_s2 * dt),
                          self.a_lb, self.a_ub, self.total)
         self._last = np.concatenate([m, a])
         return self._last.copy(), self._status()
 
-    def _status(self) -> dict:
-        return {"controller": "rule_based", "layer": "rule", "active": True,
-                "solver_status": "none", "iterations": 0, "solve_time_s": 0.0,
-                "cost": float("nan"), "constraint_violation": 0.0, "solve_count": 0,
-                "fallback": "none", "fallback_count": 0, "rejected_inputs": self.rejected,
-                "max_slack": 0.0}
-
-
-def _finite(obs: Observation) -> bool:
-    """Whether every numeric field of the observation is finite."""
-    vals = [obs.t_s, obs.ambient_c, obs.speed_m_s, obs.traction_power_w]
-    return (bool(np.all(np.isfinite(vals))) and bool(np.all(np.isfinite(obs.x)))
-            and bool(np.all(np.isfinite(obs.u_applied))))
+    def _status(self) -> LayerStatus:
+        return LayerStatus("rule_based", "rule", True, RULE, rejected_inputs=self.rejected)

@@ -5,32 +5,37 @@ min  sum_k alpha (T_set,c - T_cab(k))^2 + (1 - alpha)(T_set,b - T_bat(k))^2
 s.t. x_H(k+1) = f(x_H(k), u(k), d_H)       (LumpedModel.step_function, RK4)
      T_cab, T_bat within soft bounds       (slack, heavy L1 + L2 penalty: always feasible)
      u_min <= u(k) <= u_max,  du_min <= u(k) - u(k-1) <= du_max,  u(-1) = last applied,
-     m_b + m_c <= pump maximum (the plant's physical limit, same as PlantSimulator.clamp_input).
+     m_b + m_c <= pump maximum (the plant's physical limit, ev_climate_plant.limits.clamp_input).
 
-x_H = [tc1, tc2, tc3, tc4, t_ha, t_cab, t_cb, t_bat, soc], u = [m_b, m_c] [kg/s],
-d_H = [t_amb, speed, p_traction, q_occ_total, q_sol, m_a_total] held over the horizon.
+x_H in ``layouts.LUMPED_STATE`` order (coolant, heated air, lumped cabin, body, battery, SOC),
+u = [m_b, m_c] [kg/s], d_H in ``layouts.LUMPED_DISTURBANCE`` order, held over the horizon.
 The rho term is not in the paper: a small rate penalty that keeps the QP well posed when a
 flow has no effect on the cost (assumption; rho = 0 gives eq. 4 exactly).
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any
+from typing import Annotated, Any
 
 import casadi as ca
 import numpy as np
+from pydantic import AfterValidator, Field
 
+from ev_climate_plant.layouts import LUMPED_DISTURBANCE, LUMPED_STATE
+from ev_climate_plant.limits import coolant_bounds, solar_heat_w
 from ev_climate_plant.observation import Observation
-from ev_climate_plant.thermal_model import LumpedModel, lumped_state
+from ev_climate_plant.physics.models import LumpedModel, lumped_state
+from ev_climate_plant.validation import Expected
 
-from .solver import OcpSpec, SolveResult, SolverOptions, make_ocp
+from .ocp import make_ocp
+from .ocp.spec import OcpSpec, SolveResult, SolverOptions
+from .parameters import Parameters, not_below
 
-T_CAB, T_BAT = 5, 7  # indices of T_cab and T_bat in x_H
+#: The states of x_H with soft bounds and cost terms, in the order of the cost parameters.
+SOFT_STATES = ("t_cab", "t_bat")
 
 
-@dataclass(frozen=True)
-class UpperParams:
+class UpperParams(Parameters):
     """Tuning of the upper layer (defaults are assumptions unless a source is given).
 
     Attributes:
@@ -48,41 +53,35 @@ class UpperParams:
             is stable below ~2.8 tau, 2.5 s leaves margin for higher flows.
     """
 
-    period_s: float = 10.0
-    horizon: int = 30
-    alpha: float = 0.5
+    period_s: float = Field(10.0, gt=0)
+    horizon: int = Field(30, ge=1)
+    alpha: float = Field(0.5, ge=0, le=1)
     cabin_min_c: float = -40.0
-    cabin_max_c: float = 26.0
+    cabin_max_c: Annotated[float, AfterValidator(not_below("cabin_min_c")),
+                           Expected("a finite number >= cabin_min_c")] = Field(26.0, validate_default=True)
     battery_min_c: float = -40.0
-    battery_max_c: float = 40.0
-    du_max_frac: float = 0.25
-    rho: float = 1e-2
-    slack_l1: float = 1e3
-    slack_l2: float = 1e3
-    max_substep_s: float = 2.5
-
-
-def coolant_limits(vehicle: Any) -> tuple[np.ndarray, np.ndarray, float]:
-    """Branch bounds [m_b, m_c] and the pump limit on m_b + m_c [kg/s] (VehicleParams)."""
-    lb = np.zeros(2)
-    ub = np.full(2, float(vehicle.branch_flow_max_kg_s))
-    return lb, ub, float(vehicle.pump_flow_max_kg_s)
+    battery_max_c: Annotated[float, AfterValidator(not_below("battery_min_c")),
+                             Expected("a finite number >= battery_min_c")] = Field(40.0, validate_default=True)
+    du_max_frac: float = Field(0.25, gt=0, le=1)
+    rho: float = Field(1e-2, ge=0)
+    slack_l1: float = Field(1e3, ge=0)
+    slack_l2: float = Field(1e3, ge=0)
+    max_substep_s: float = Field(2.5, gt=0)
 
 
 def upper_disturbance(obs: Observation, vehicle: Any, scenario: Any) -> np.ndarray:
-    """d_H = [t_amb, speed, p_traction, q_occ_total, q_sol, m_a_total] from an observation.
+    """d_H in LUMPED_DISTURBANCE order from an observation (degC, m/s, W, W, W, kg/s).
 
-    Units: degC, m/s, W, W, W, kg/s. The total inflow air is the fixed blower flow.
+    The total inflow air is the fixed blower flow.
     """
-    q_occ = vehicle.occupant_heat_w * float(sum(obs.occupants))
-    return np.array([obs.ambient_c, obs.speed_m_s, obs.traction_power_w, q_occ,
-                     solar_heat_w(vehicle, scenario), scenario.blower_flow_kg_s], float)
-
-
-def solar_heat_w(vehicle: Any, scenario: Any) -> float:
-    """Solar load through the glazing [W] (same formula as the plant simulator)."""
-    return (scenario.solar_flux_w_m2 * vehicle.window_area_m2
-            * vehicle.window_transmissivity)
+    d = LUMPED_DISTURBANCE.zeros()
+    d[LUMPED_DISTURBANCE.index("t_amb")] = obs.ambient_c
+    d[LUMPED_DISTURBANCE.index("speed")] = obs.speed_m_s
+    d[LUMPED_DISTURBANCE.index("p_traction")] = obs.traction_power_w
+    d[LUMPED_DISTURBANCE.index("q_occ_total")] = vehicle.occupant_heat_w * float(sum(obs.occupants))
+    d[LUMPED_DISTURBANCE.index("q_sol")] = solar_heat_w(vehicle, scenario)
+    d[LUMPED_DISTURBANCE.index("m_a_total")] = scenario.blower_flow_kg_s
+    return d
 
 
 def upper_stage_residual(alpha: float, rho: float, u_range: np.ndarray):
@@ -90,30 +89,32 @@ def upper_stage_residual(alpha: float, rho: float, u_range: np.ndarray):
 
     Cost parameters: [T_set,c, T_set,b] [degC].
     """
+    t_cab, t_bat = LUMPED_STATE.indices(SOFT_STATES)
+
     def residual(x: ca.SX, u: ca.SX, du: ca.SX, cp: ca.SX) -> ca.SX:
-        return ca.vertcat(np.sqrt(alpha) * (cp[0] - x[T_CAB]),
-                          np.sqrt(1 - alpha) * (cp[1] - x[T_BAT]),
+        return ca.vertcat(np.sqrt(alpha) * (cp[0] - x[t_cab]),
+                          np.sqrt(1 - alpha) * (cp[1] - x[t_bat]),
                           np.sqrt(rho) * du / u_range)
     return residual
 
 
 class UpperOcp:
-    """The upper-layer OCP on the lumped model of ``thermal_model`` (one physics source)."""
+    """The upper-layer OCP on the lumped model of ``ev_climate_plant.physics.models`` (one physics source)."""
 
     def __init__(self, vehicle: Any, scenario: Any, params: UpperParams | None = None,
                  options: SolverOptions | None = None) -> None:
         self.vehicle, self.scenario = vehicle, scenario
         self.params = params or UpperParams()
         pr = self.params
-        self.u_lb, self.u_ub, self.pump_max = coolant_limits(vehicle)
+        self.u_lb, self.u_ub, self.pump_max = coolant_bounds(vehicle)
         u_range = np.maximum(self.u_ub - self.u_lb, 1e-9)
         du = pr.du_max_frac * u_range
         substeps = max(1, math.ceil(pr.period_s / pr.max_substep_s))
         step = LumpedModel(vehicle).step_function(pr.period_s, substeps)
         spec = OcpSpec(step=step, horizon=pr.horizon,
                        stage_residual=upper_stage_residual(pr.alpha, pr.rho, u_range),
-                       n_cost_params=2, soft_idx=(T_CAB, T_BAT), u_lb=self.u_lb,
-                       u_ub=self.u_ub, du_lb=-du, du_ub=du, slack_l1=pr.slack_l1,
+                       n_cost_params=2, soft_idx=tuple(LUMPED_STATE.indices(SOFT_STATES)),
+                       u_lb=self.u_lb, u_ub=self.u_ub, du_lb=-du, du_ub=du, slack_l1=pr.slack_l1,
                        slack_l2=pr.slack_l2, input_sum=True)
         self.ocp = make_ocp(spec, options)
         self.ocp.set_input_sum_bounds(0.0, self.pump_max)

@@ -9,7 +9,7 @@ import pytest
 # The repository root has its own tests/conftest.py; make this folder's helpers importable.
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from ev_climate_plant.config import load_vehicle_params  # noqa: E402
+from ev_climate_plant.loading import load_vehicle_params  # noqa: E402
 from mpc_scenarios import FAST, short_scenario  # noqa: E402
 
 
@@ -27,5 +27,5 @@ def scenario():
 def runs(vehicle, scenario):
     """One closed-loop run per controller over the short scenario (computed once)."""
     from ev_climate_mpc.closed_loop import run_closed_loop
-    return {name: run_closed_loop(name, vehicle, scenario, **FAST)
-            for name in ("hierarchical", "single_layer", "rule_based")}
+    from ev_climate_mpc.registry import CONTROLLER_LAYERS
+    return {name: run_closed_loop(name, vehicle, scenario, **FAST) for name in CONTROLLER_LAYERS}

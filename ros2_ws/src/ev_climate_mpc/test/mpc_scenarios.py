@@ -1,7 +1,8 @@
 """Test helpers: a short, warm scenario with an early door event."""
 from __future__ import annotations
 
-from ev_climate_plant.config import Scenario, load_scenario, load_vehicle_params
+from ev_climate_plant.loading import load_scenario, load_vehicle_params
+from ev_climate_plant.scenario import Scenario
 
 DOOR_OPEN_S = 60.0
 DOOR_DURATION_S = 20.0

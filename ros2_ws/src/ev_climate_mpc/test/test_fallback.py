@@ -5,53 +5,72 @@ import dataclasses
 
 import numpy as np
 
-from ev_climate_mpc.controllers import UpperLayer
-from ev_climate_mpc.solver import SolverOptions
-from ev_climate_mpc.upper_ocp import UpperOcp, UpperParams
+from ev_climate_mpc.fallback import SAFE_RULE, SHIFTED_PLAN
+from ev_climate_mpc.ocp.spec import QP_FAILED, SolveResult, SolverOptions
+from ev_climate_mpc.plan_layer import PlanLayer
+from ev_climate_mpc.rule_based import RuleParams
+from ev_climate_mpc.upper_layer import UpperLayer
+from ev_climate_mpc.upper_ocp import UpperParams
+from ev_climate_plant.layouts import STATE
 from ev_climate_plant.simulator import PlantSimulator
 
 PARAMS = UpperParams(horizon=4)
-FAIL = SolverOptions(max_iter=1, accept_max_iter=False)  # one SQP iteration counts as failure
 
 
 def _obs_at(sim: PlantSimulator, t_s: float):
     return dataclasses.replace(sim.observation(), t_s=t_s)
 
 
+def _failing(solve):
+    """``solve`` with every result marked failed (the solver still runs)."""
+    return lambda obs, u_prev: dataclasses.replace(solve(obs, u_prev), ok=False, status="forced_failure")
+
+
 def test_forced_failure_falls_back_then_recovers(vehicle, scenario):
     sim = PlantSimulator(vehicle, scenario)
     layer = UpperLayer(vehicle, scenario, PARAMS)
-    good = layer.core._solve
-    failing = UpperOcp(vehicle, scenario, PARAMS, FAIL).solve_obs
+    good = layer.core.solve
     period = PARAMS.period_s
     u, st = layer.step(_obs_at(sim, 0.0))
-    assert st["fallback"] == "none" and st["solve_count"] == 1
-    plan = layer.core.plan.copy()
+    assert st.fallback == "none" and st.solve_count == 1
+    plan = layer.core.chain.plan.copy()
 
-    layer.core._solve = failing
+    layer.core.solve = _failing(good)
     seen = []
     for k in range(1, PARAMS.horizon + 2):
         u, st = layer.step(_obs_at(sim, k * period))
-        seen.append(st["fallback"])
-        assert np.all(np.isfinite(u)) and st["solver_status"] != "Solve_Succeeded"
+        seen.append(st.fallback)
+        assert np.all(np.isfinite(u)) and st.solver_status == "forced_failure"
         if k < PARAMS.horizon:
-            np.testing.assert_allclose(layer.core.plan[layer.core.plan_idx], plan[k])
-    assert seen == ["shifted_plan"] * (PARAMS.horizon - 1) + ["safe_rule"] * 2
-    assert st["fallback_count"] == PARAMS.horizon + 1
+            np.testing.assert_allclose(layer.core.chain.plan[layer.core.chain.plan_idx], plan[k])
+    assert seen == [SHIFTED_PLAN] * (PARAMS.horizon - 1) + [SAFE_RULE] * 2
+    assert st.fallback_count == PARAMS.horizon + 1
 
-    layer.core._solve = good
+    layer.core.solve = good
     u, st = layer.step(_obs_at(sim, (PARAMS.horizon + 2) * period))
-    assert st["fallback"] == "none" and st["fallback_count"] == PARAMS.horizon + 1
+    assert st.fallback == "none" and st.fallback_count == PARAMS.horizon + 1
+
+
+def test_safe_rule_uses_the_tuned_rule_parameters(vehicle, scenario):
+    """The upper layer's safe rule is eq. 6 with the tuning's ``rule`` flows, not the defaults."""
+    rule = RuleParams(high_flow_kg_s=0.2, low_flow_kg_s=0.05)
+    layer = UpperLayer(vehicle, scenario, PARAMS, rule=rule)
+    obs = PlantSimulator(vehicle, scenario).observation()
+    battery_first = obs.state("t_bat") < rule.t_bound_min_c
+    expected = [0.2, 0.05] if battery_first else [0.05, 0.2]
+    np.testing.assert_array_equal(layer.core.chain.next_target(obs)[0], expected)
+    np.testing.assert_array_equal(layer.core.chain.snapshot().next_target(obs)[0], expected)
 
 
 def test_infeasible_hard_bounds_fail_without_exception(vehicle, scenario):
     """Hard state bounds that the plant cannot meet: every solve fails, safe rule is used."""
-    params = dataclasses.replace(PARAMS, cabin_min_c=60.0)
+    params = PARAMS.updated({"cabin_min_c": 60.0, "cabin_max_c": 60.0})
     layer = UpperLayer(vehicle, scenario, params, SolverOptions(hard_state_bounds=True))
     sim = PlantSimulator(vehicle, scenario)
     for k in range(3):
         u, st = layer.step(_obs_at(sim, k * params.period_s))
-        assert np.all(np.isfinite(u)) and st["fallback"] == "safe_rule"
+        assert np.all(np.isfinite(u)) and st.fallback == SAFE_RULE
+        assert st.solver_status == QP_FAILED and st.max_slack == 0.0  # HPIPM detects it
         assert np.all(u >= 0) and np.all(u <= vehicle.branch_flow_max_kg_s)
 
 
@@ -60,8 +79,20 @@ def test_non_finite_observation_is_rejected(vehicle, scenario):
     layer = UpperLayer(vehicle, scenario, PARAMS)
     u0, _ = layer.step(_obs_at(sim, 0.0))
     x = sim.observation().x.copy()
-    x[5] = np.nan
+    x[STATE.index("t_s1")] = np.nan
     bad = dataclasses.replace(sim.observation(), t_s=PARAMS.period_s, x=x)
     u1, st = layer.step(bad)
     np.testing.assert_array_equal(u0, u1)
-    assert st["rejected_inputs"] == 1 and st["solve_count"] == 1
+    assert st.rejected_inputs == 1 and st.solve_count == 1
+
+
+def test_status_publishes_the_solve_it_reports(vehicle, scenario):
+    """Defect 3: the record carries the solve's slack and violation, not a placeholder."""
+    res = SolveResult(ok=True, status="rti_step", iterations=1, solve_time_s=0.002, cost=3.5,
+                      constraint_violation=0.04, u_plan=np.zeros((2, 1)), x_plan=np.zeros((2, 1)),
+                      slack=np.array([[0.0], [0.3]]))
+    layer = PlanLayer("hierarchical", "upper", lambda obs, u: res, None, 10.0,
+                      np.zeros(1), np.ones(1), np.ones(1), None)
+    layer.update(PlantSimulator(vehicle, scenario).observation(), np.zeros(1))
+    st = layer.status(True)
+    assert (st.solver_status, st.max_slack, st.constraint_violation, st.cost) == ("rti_step", 0.3, 0.04, 3.5)

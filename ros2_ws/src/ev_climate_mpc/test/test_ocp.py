@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 from ev_climate_mpc.lower_ocp import LowerOcp, LowerParams, lower_disturbance
-from ev_climate_mpc.solver import SolverOptions, project_inputs
+from ev_climate_mpc.ocp.spec import RTI_STEP, SolverOptions
 from ev_climate_mpc.upper_ocp import UpperOcp, UpperParams, upper_disturbance
+from ev_climate_plant.layouts import INPUT, SECTION_INPUT, SECTION_STATE
 from ev_climate_plant.simulator import PlantSimulator
-from ev_climate_plant.thermal_model import lumped_state, section_state
+from ev_climate_plant.physics.models import lumped_state, section_state
 
 LOWER = LowerParams(horizon=10)
 UPPER = UpperParams(horizon=8)
@@ -26,7 +27,7 @@ def door_obs(vehicle, scenario):
 
 def _lower_problem(vehicle, scenario, obs, options=None):
     ocp = LowerOcp(vehicle, scenario, LOWER, options)
-    return ocp, section_state(obs.x), obs.u_applied[2:], lower_disturbance(obs, vehicle, scenario)
+    return ocp, section_state(obs.x), obs.u_applied[INPUT.slice("airflow")], lower_disturbance(obs, vehicle, scenario)
 
 
 def test_lower_solution_honours_constraints(vehicle, scenario, door_obs):
@@ -38,20 +39,25 @@ def test_lower_solution_honours_constraints(vehicle, scenario, door_obs):
     np.testing.assert_allclose(u.sum(axis=1), scenario.blower_flow_kg_s, atol=1e-7)
     du = np.diff(np.vstack([u_prev, u]), axis=0)
     assert np.all(np.abs(du) <= LOWER.du_max_share * scenario.blower_flow_kg_s + 1e-7)
-    assert r.slack.shape == (LOWER.horizon, 4) and r.max_slack >= 0
+    assert r.slack.shape == (LOWER.horizon, 4)
+    # The slack is the violation of T_s,i >= t_min_c by the plan: none here, so none reported.
+    sections = r.x_plan[:, SECTION_STATE.slice("sections")]
+    np.testing.assert_allclose(r.slack, np.maximum(0.0, LOWER.t_min_c - sections), atol=1e-9)
+    assert r.max_slack == pytest.approx(float(np.max(r.slack)), abs=1e-12)
     # The open door is section 4: the optimiser sends it more than its nominal share.
-    assert u[0, 3] > u_prev[3]
+    door = SECTION_INPUT.index("m_a4")
+    assert u[0, door] > u_prev[door]
 
 
 def test_upper_solution_honours_constraints(vehicle, scenario, door_obs):
     ocp = UpperOcp(vehicle, scenario, UPPER, CONVERGED)
     x0 = lumped_state(door_obs.x, vehicle)
-    r = ocp.solve(x0, door_obs.u_applied[:2], upper_disturbance(door_obs, vehicle, scenario))
+    r = ocp.solve(x0, door_obs.u_applied[INPUT.slice("coolant")], upper_disturbance(door_obs, vehicle, scenario))
     assert r.ok and r.constraint_violation < 1e-6
     u = r.u_plan
     assert np.all(u >= -1e-7) and np.all(u <= vehicle.branch_flow_max_kg_s + 1e-7)
     assert np.all(u.sum(axis=1) <= vehicle.pump_flow_max_kg_s + 1e-7)
-    du = np.diff(np.vstack([door_obs.u_applied[:2], u]), axis=0)
+    du = np.diff(np.vstack([door_obs.u_applied[INPUT.slice("coolant")], u]), axis=0)
     assert np.all(np.abs(du) <= UPPER.du_max_frac * vehicle.branch_flow_max_kg_s + 1e-7)
 
 
@@ -76,11 +82,16 @@ def test_fast_path_matches_plain_ipopt(vehicle, scenario, door_obs):
     assert abs(rf.cost - rp.cost) <= 1e-4 * abs(rp.cost)
 
 
-def test_project_inputs_keeps_sum_and_bounds():
-    lb, ub = np.full(4, 0.01), np.full(4, 0.055)
-    u = project_inputs(np.array([0.0, 0.2, 0.03, 0.02]), lb, ub, 0.1)
-    assert np.all(u >= lb) and np.all(u <= ub)
-    assert abs(u.sum() - 0.1) < 1e-12
+def test_reported_slack_is_the_soft_bound_violation(vehicle, scenario, door_obs):
+    """A minimum above every section forces the soft bound: the slack is exactly its violation."""
+    params = LOWER.updated({"t_min_c": 30.0})
+    ocp = LowerOcp(vehicle, scenario, params, CONVERGED)
+    r = ocp.solve(section_state(door_obs.x), door_obs.u_applied[INPUT.slice("airflow")],
+                  lower_disturbance(door_obs, vehicle, scenario))
+    violation = params.t_min_c - r.x_plan[:, SECTION_STATE.slice("sections")]
+    assert r.ok and r.max_slack > 1.0
+    np.testing.assert_allclose(r.slack, np.maximum(violation, 0.0), atol=1e-5)
+    assert r.max_slack == pytest.approx(float(np.max(violation)), abs=1e-5)
 
 
 def test_fast_path_is_compiled_and_sx_fallback_agrees(vehicle, scenario, door_obs):
@@ -98,13 +109,13 @@ def test_fast_path_is_compiled_and_sx_fallback_agrees(vehicle, scenario, door_ob
 def test_compile_failure_falls_back_to_sx(monkeypatch, tmp_path):
     """A broken compiler keeps the functions (SX path) and says why."""
     import casadi as ca
-    from ev_climate_mpc import solver
+    from ev_climate_mpc.ocp import codegen
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     monkeypatch.setenv("CC", "/nonexistent/cc")
     x = ca.SX.sym("x")
     f = ca.Function("f_test", [x], [x ** 2])
-    (g,), backend = solver.compile_functions([f], "ev_mpc_test")
+    (g,), backend = codegen.compile_functions([f], "ev_mpc_test")
     assert g is f and backend.startswith("SX virtual machine (compile failed")
 
 
@@ -123,7 +134,7 @@ def test_plain_upper_formulation_matches_fast_path(vehicle, scenario, door_obs):
     """The natural NLP (states, inputs, slacks per stage; IPOPT) and the staged fast path
     converged by SQP describe the same problem: same plan and cost."""
     x0 = lumped_state(door_obs.x, vehicle)
-    u0, d = door_obs.u_applied[:2], upper_disturbance(door_obs, vehicle, scenario)
+    u0, d = door_obs.u_applied[INPUT.slice("coolant")], upper_disturbance(door_obs, vehicle, scenario)
     fast = UpperOcp(vehicle, scenario, UPPER, CONVERGED).solve(x0, u0, d)
     plain = UpperOcp(vehicle, scenario, UPPER, SolverOptions(plain=True)).solve(x0, u0, d)
     assert fast.ok and plain.ok and plain.constraint_violation < 1e-6
@@ -138,6 +149,6 @@ def test_default_is_one_real_time_iteration(vehicle, scenario, door_obs):
     ref, *_ = _lower_problem(vehicle, scenario, door_obs, CONVERGED)
     for _ in range(5):
         r, c = rti.solve(x, u, d), ref.solve(x, u, d)
-        assert r.ok and r.iterations == 1 and r.status == "Maximum_Iterations_Exceeded"
+        assert r.ok and r.iterations == 1 and r.status == RTI_STEP
         x, u = c.x_plan[0], c.u_plan[0]
     np.testing.assert_allclose(r.u_plan[0], c.u_plan[0], atol=1e-4)

@@ -4,10 +4,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import yaml
+from pydantic import ValidationError
 
 from ev_climate_mpc.closed_loop import run_closed_loop
+from ev_climate_mpc.registry import make_layer
 from ev_climate_mpc.tuning import load_tuning
-from ev_climate_plant.config import ConfigError, load_scenario, load_vehicle_params
+from ev_climate_plant.layouts import STATE
+from ev_climate_plant.loading import load_scenario, load_vehicle_params
+from ev_climate_plant.validation import ConfigError
 
 
 def _write(tmp_path, text: str) -> str:
@@ -18,7 +22,7 @@ def _write(tmp_path, text: str) -> str:
 
 def test_a_valid_file_becomes_layer_overrides(tmp_path) -> None:
     path = _write(tmp_path, "upper: {alpha: 0.7, horizon: 40}\nlower: {alpha: [4, 1, 1, 1]}\nrule: {t_bound_min_c: -5}\n")
-    assert load_tuning(path) == {"upper": {"alpha": 0.7, "horizon": 40}, "lower": {"alpha": (4.0, 1.0, 1.0, 1.0)},
+    assert load_tuning(path) == {"upper": {"alpha": 0.7, "horizon": 40}, "lower": {"alpha": [4.0, 1.0, 1.0, 1.0]},
                                  "rule": {"t_bound_min_c": -5.0}}
     assert load_tuning("") == {} and load_tuning(None) == {}
 
@@ -29,13 +33,20 @@ def test_a_valid_file_becomes_layer_overrides(tmp_path) -> None:
     ("upper: {horizon: 2.5}\n", "upper.horizon", "an integer >= 1"),
     ("upper: {horizon: 0}\n", "upper.horizon", "an integer >= 1"),
     ("upper: {period_s: 0}\n", "upper.period_s", "> 0"),
+    # Defect 1: a weight outside [0, 1] made a cost weight NaN (every solve fell back).
+    ("upper: {alpha: 1.5}\n", "upper.alpha", "in [0, 1]"),
+    # Defect 1: lb > ub; four sections share the blower flow: share_min <= 1/4 <= share_max.
+    ("lower: {share_min: 0.9, share_max: 0.1}\n", "lower.share_min", "in [0, 0.25]"),
+    ("lower: {share_max: 0.1}\n", "lower.share_max", "in [0.25, 1]"),
+    ("upper: {cabin_min_c: 30}\n", "upper.cabin_max_c", ">= cabin_min_c"),
     ("lower: {beta: -1}\n", "lower.beta", ">= 0"),
     ("lower: {beta: .nan}\n", "lower.beta", ">= 0"),
-    ("lower: {alpha: [1, 1, 1]}\n", "lower.alpha", "a list of 4 numbers"),
-    ("lower: {alpha: [1, 1, .inf, 1]}\n", "lower.alpha[2]", ">= 0"),
+    ("lower: {alpha: [1, 1, 1]}\n", "lower.alpha", "4 finite numbers >= 0"),
+    ("lower: {alpha: [1, 1, .inf, 1]}\n", "lower.alpha", "4 finite numbers >= 0"),
+    ("rule: {boost_share: 2}\n", "rule.boost_share", "in [0, 1]"),
     ("rule: {t_bound_min_c: abc}\n", "rule.t_bound_min_c", "a finite number"),
-    ("upper: [1, 2]\n", "upper", "field: value pairs"),
-    ("upper: {alpha: 0.5\n", "(file)", "a YAML mapping"),
+    ("upper: [1, 2]\n", "upper", "a mapping with keys"),
+    ("upper: {alpha: 0.5\n", "line 2", "valid YAML"),
 ])
 def test_each_mistake_is_one_line_naming_the_field(tmp_path, text: str, field: str, expected: str) -> None:
     with pytest.raises(ConfigError) as err:
@@ -45,8 +56,26 @@ def test_each_mistake_is_one_line_naming_the_field(tmp_path, text: str, field: s
 
 
 def test_missing_file_is_a_config_error(tmp_path) -> None:
-    with pytest.raises(ConfigError, match="cannot be read"):
+    with pytest.raises(ConfigError, match="file not found"):
         load_tuning(str(tmp_path / "nope.yaml"))
+
+
+@pytest.mark.parametrize("text, field", [("upper: {alpha: 1.5}\n", "upper.alpha"),
+                                         ("lower: {share_min: 0.9, share_max: 0.1}\n", "lower.share_min")])
+def test_the_case_study_cli_rejects_bad_tuning_with_exit_2(tmp_path, capsys, text: str, field: str) -> None:
+    """Defect 1 at the command line: one line naming field and range, exit 2, nothing written."""
+    from ev_climate_tools.case_study import main
+
+    out = tmp_path / "out"
+    assert main(["--tuning", _write(tmp_path, text), "--out", str(out)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0] and "expected" in lines[0]
+    assert not out.exists()
+
+
+def test_programmatic_overrides_are_validated_too() -> None:
+    with pytest.raises(ValidationError):
+        make_layer("hierarchical", "upper", load_vehicle_params(), load_scenario(), upper={"alpha": 1.5})
 
 
 def test_a_larger_driver_weight_protects_section_1(tmp_path) -> None:
@@ -65,6 +94,7 @@ def test_a_larger_driver_weight_protects_section_1(tmp_path) -> None:
     lowest = {}
     for name, tuning in (("equal", {}), ("driver", {"lower": {"alpha": (4.0, 1.0, 1.0, 1.0)}})):
         x = np.asarray(run_closed_loop("hierarchical", vehicle, scenario, **tuning)["x"])
-        lowest[name] = (x[10:, 5].min(), x[10:, 8].min())  # sections 1 and 4 after the door opened
+        sections = x[10:, STATE.slice("sections")]  # after the door opened
+        lowest[name] = (sections[:, 0].min(), sections[:, 3].min())  # sections 1 and 4
     assert lowest["driver"][0] > lowest["equal"][0] + 0.2       # driver kept > 0.2 K warmer
     assert abs(lowest["driver"][1] - lowest["equal"][1]) < 0.1  # at no cost to the door section

@@ -15,10 +15,11 @@ import numpy as np
 __all__ = [
     "Layout", "STATE", "INPUT", "DISTURBANCE", "OUTPUT", "ENERGY",
     "LUMPED_STATE", "LUMPED_INPUT", "LUMPED_DISTURBANCE",
-    "SECTION_STATE", "SECTION_INPUT", "SECTION_DISTURBANCE", "N_SECTIONS",
+    "SECTION_STATE", "SECTION_INPUT", "SECTION_DISTURBANCE", "N_SECTIONS", "N_COOLANT_NODES",
 ]
 
 N_SECTIONS = 4  # cabin sections, numbered 1..4 as in the paper (4 = the door that opens by default)
+N_COOLANT_NODES = 4  # coolant loop nodes Tc1..Tc4: after heater, after cabin HX, after battery, mix
 
 
 def _numbered(prefix: str) -> tuple[str, ...]:
@@ -83,17 +84,19 @@ class Layout:
         return {n: float(v) for n, v in zip(self.names, values)}
 
 
+_COOLANT = tuple(f"tc{i}" for i in range(1, N_COOLANT_NODES + 1))
+
 # Full plant state.
 STATE = Layout(
     names=(
-        "tc1", "tc2", "tc3", "tc4",          # coolant: after heater HX, after cabin HX, after battery, mix [degC]
+        *_COOLANT,                           # coolant: after heater HX, after cabin HX, after battery, mix [degC]
         "t_ha",                              # heated air behind the cabin heat exchanger [degC]
         *_numbered("t_s"),                   # section air temperatures [degC]
         "t_cb",                              # cabin body [degC]
         "t_bat",                             # battery [degC]
         "soc",                               # state of charge [-]
     ),
-    groups={"coolant": ("tc1", "tc2", "tc3", "tc4"), "sections": _numbered("t_s")},
+    groups={"coolant": _COOLANT, "sections": _numbered("t_s")},
 )
 
 # Plant input: coolant split between the valve's branches, then inflow air per section [kg/s].
@@ -163,8 +166,8 @@ ENERGY = Layout(names=(
 
 # Upper-layer predictor (the paper's X_H): the cabin lumped into one capacity-weighted node.
 LUMPED_STATE = Layout(
-    names=("tc1", "tc2", "tc3", "tc4", "t_ha", "t_cab", "t_cb", "t_bat", "soc"),
-    groups={"coolant": ("tc1", "tc2", "tc3", "tc4")},
+    names=(*_COOLANT, "t_ha", "t_cab", "t_cb", "t_bat", "soc"),
+    groups={"coolant": _COOLANT},
 )
 LUMPED_INPUT = Layout(names=("m_b", "m_c"))
 LUMPED_DISTURBANCE = Layout(names=(

@@ -9,17 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# Full plant state order (see thermal_model.py, the single source of truth for the physics).
-STATE_NAMES: tuple[str, ...] = (
-    "tc1", "tc2", "tc3", "tc4",          # coolant temperatures [degC]
-    "t_ha",                              # heated air behind the cabin heat exchanger [degC]
-    "t_s1", "t_s2", "t_s3", "t_s4",      # section air temperatures [degC]
-    "t_cb",                              # cabin body [degC]
-    "t_bat",                             # battery [degC]
-    "soc",                               # state of charge [-]
-)
-# Plant input order: coolant split, then inflow air per section [kg/s].
-INPUT_NAMES: tuple[str, ...] = ("m_b", "m_c", "m_a1", "m_a2", "m_a3", "m_a4")
+from .layouts import STATE
 
 
 @dataclass(frozen=True)
@@ -28,13 +18,13 @@ class Observation:
 
     Attributes:
         t_s: simulated time [s].
-        x: full plant state in ``STATE_NAMES`` order (temperatures [degC], SOC [-]).
+        x: full plant state in ``layouts.STATE`` order (temperatures [degC], SOC [-]).
         ambient_c: outside air temperature [degC].
         speed_m_s: vehicle speed [m/s].
         traction_power_w: traction electric power at the battery [W], negative = regeneration.
         door_open: per section 1..4, whether its door is open now.
         occupants: persons seated per section 1..4.
-        u_applied: last input applied by the plant, ``INPUT_NAMES`` order [kg/s].
+        u_applied: last input applied by the plant, ``layouts.INPUT`` order [kg/s].
     """
 
     t_s: float
@@ -47,5 +37,5 @@ class Observation:
     u_applied: np.ndarray
 
     def state(self, name: str) -> float:
-        """One state by name from ``STATE_NAMES``."""
-        return float(self.x[STATE_NAMES.index(name)])
+        """One state by name from ``layouts.STATE``."""
+        return float(self.x[STATE.index(name)])

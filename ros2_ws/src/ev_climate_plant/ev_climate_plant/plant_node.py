@@ -12,14 +12,14 @@ good command came for ``silence_timeout_s`` of simulated time, a safe default is
 """
 from __future__ import annotations
 
-import math
 import sys
 import time
+from typing import Annotated, Literal
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from pydantic import BaseModel, field_validator
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from ev_climate_msgs.msg import (
@@ -27,77 +27,94 @@ from ev_climate_msgs.msg import (
     VehicleState,
 )
 
-from .config import ConfigError, load_scenario, load_vehicle_params
-from .node_main import declare_parameters, run_node
-from .ros_lean import lean_node_kwargs, lean_publisher, lean_subscription
-from .ros_messages import all_finite, plant_messages, stamp_ns, to_time
+from ev_climate_ros.conversions import (
+    FRAME_ID, airflow_flows, all_finite, coolant_flows, plant_messages, stamp_ns, to_time,
+)
+from ev_climate_ros.runtime import (
+    NODE_PARAMETERS_CONFIG, ReadinessGate, declare_parameters, publisher_without_qos_events, run_node,
+    subscription_without_qos_events, without_parameter_services,
+)
+from ev_climate_ros.topics import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, DOOR_QOS, STATE_QOS, TOPICS
+
+from .limits import nominal_airflow
+from .loading import load_scenario, load_vehicle_params
 from .simulator import PlantSimulator
+from .validation import Expected, documented
 
-STATE_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
-# Late joiners (a controller or recorder started after a door opened) still get the door history.
-DOOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-COMMAND_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 
-TOPICS = {
-    "cabin": "/plant/cabin", "coolant": "/plant/coolant", "battery": "/plant/battery",
-    "vehicle": "/plant/vehicle", "door": "/plant/door",
-    "coolant_cmd": "/control/coolant_flows", "airflow_cmd": "/control/section_airflows",
-}
+class PlantParameters(BaseModel):
+    """The plant node's ROS parameters (``--ros-args -p name:=value``), with units and ranges."""
 
-# name: (default, description with unit). Float ones also take an integer (``real_time_factor:=50``).
-PARAMETERS: dict[str, tuple[object, str]] = {
-    "scenario_file": ("", "scenario YAML file; '' = the packaged case study"),
-    "vehicle_file": ("", "vehicle parameter YAML file; '' = the packaged Kona-EV-like vehicle"),
-    "mode": ("lockstep", "lockstep | realtime"),
-    "real_time_factor": (1.0, "realtime mode: simulated seconds per wall second [-], > 0"),
-    "command_timeout_s": (2.0, "lockstep: wall time to wait for a step's commands [s], > 0"),
-    "silence_timeout_s": (10.0, "simulated time to hold the last command before the safe default [s], >= 0"),
-    "expect_coolant_command": (True, "lockstep: a step waits for a coolant command"),
-    "expect_airflow_command": (True, "lockstep: a step waits for an airflow command"),
-    "safe_battery_flow_kg_s": (0.05, "safe default coolant flow to the battery branch [kg/s], >= 0"),
-    "safe_cabin_flow_kg_s": (0.15, "safe default coolant flow to the cabin branch [kg/s], >= 0"),
-    "wait_for_subscribers": (0, "start once /plant/cabin has this many subscribers [-]"),
-    "wait_for_topics": ([""], "... and each 'topic:count' listed (e.g. a recorder on the command topics)"),
-    "startup_timeout_s": (30.0, "... or start after this much wall time [s], >= 0"),
+    model_config = NODE_PARAMETERS_CONFIG
+
+    scenario_file: str = documented("scenario YAML file; '' = the packaged case study", "")
+    vehicle_file: str = documented("vehicle parameter YAML file; '' = the packaged Kona-EV-like vehicle", "")
+    mode: Annotated[Literal["lockstep", "realtime"], Expected("lockstep | realtime")] = documented(
+        "lockstep: advance when the step's commands are in; realtime: advance on a wall-clock timer", "lockstep")
+    real_time_factor: float = documented("realtime mode: simulated seconds per wall second [-]", 1.0, gt=0)
+    command_timeout_s: float = documented("lockstep: wall time to wait for a step's commands [s]", 2.0, gt=0)
+    silence_timeout_s: float = documented(
+        "simulated time to hold the last command before the safe default [s]", 10.0, ge=0)
+    expect_coolant_command: bool = documented("lockstep: a step waits for a coolant command", True)
+    expect_airflow_command: bool = documented("lockstep: a step waits for an airflow command", True)
+    safe_battery_flow_kg_s: float = documented("safe default coolant flow to the battery branch [kg/s]", 0.05, ge=0)
+    safe_cabin_flow_kg_s: float = documented("safe default coolant flow to the cabin branch [kg/s]", 0.15, ge=0)
+    wait_for_subscribers: int = documented(f"start once {TOPICS['cabin']} has this many subscribers [-]", 0, ge=0)
+    # [""]: rclpy infers a parameter's type from its default, and an empty list has none.
+    wait_for_topics: Annotated[list[str], Expected("'topic:count' entries")] = documented(
+        "... and each 'topic:count' listed (e.g. a recorder on the command topics); '' entries are ignored", [""])
+    startup_timeout_s: float = documented("... or start after this much wall time [s]", 30.0, ge=0)
     # Counts seen here do not mean that every other pair (controller -> recorder) has matched.
-    "startup_grace_s": (0.5, "once the listeners are there, wait this much wall time before step 0 [s], >= 0"),
-    "exit_when_done": (False, "end the process when the scenario is done"),
-}
+    startup_grace_s: float = documented(
+        "once the listeners are there, wait this much wall time before step 0 [s]", 0.5, ge=0)
+    exit_when_done: bool = documented("end the process when the scenario is done", False)
+
+    @field_validator("wait_for_topics")
+    @classmethod
+    def _counted(cls, items: list[str]) -> list[str]:
+        for item in items:
+            if item and not item.rpartition(":")[2].isdigit():
+                raise ValueError(f"'{item}' has no count")
+        return items
+
+    def listeners(self) -> dict[str, int]:
+        """Readers to wait for before step 0: topic -> count."""
+        wanted = {TOPICS["cabin"]: self.wait_for_subscribers}
+        for item in self.wait_for_topics:
+            if item:
+                topic, _, count = item.rpartition(":")
+                wanted[topic] = int(count)
+        return wanted
 
 
 class PlantNode(Node):
     """The simulated vehicle on the ROS graph."""
 
     def __init__(self, node_name: str = "plant", **kwargs) -> None:
-        super().__init__(node_name, **lean_node_kwargs(kwargs))
-        declare_parameters(self, PARAMETERS)
-        get = lambda name: self.get_parameter(name).value  # noqa: E731
-        scenario = load_scenario(get("scenario_file") or None)
-        vehicle = load_vehicle_params(get("vehicle_file") or None)
+        super().__init__(node_name, **without_parameter_services(kwargs))
+        params = declare_parameters(self, PlantParameters)
+        scenario = load_scenario(params.scenario_file or None)
+        vehicle = load_vehicle_params(params.vehicle_file or None)
         self.sim = PlantSimulator(vehicle, scenario)
-        self.mode: str = get("mode")
-        if self.mode not in ("lockstep", "realtime"):
-            raise ConfigError("parameters", "mode", f"'{self.mode}' is not a mode", "lockstep | realtime")
-        real_time_factor = self._number("real_time_factor", positive=True)
-        self.command_timeout_s = self._number("command_timeout_s", positive=True)
-        self.silence_timeout_s = self._number("silence_timeout_s")
-        self.expected = {"coolant": bool(get("expect_coolant_command")), "airflow": bool(get("expect_airflow_command"))}
-        self.safe_coolant = np.array([self._number("safe_battery_flow_kg_s"), self._number("safe_cabin_flow_kg_s")])
-        self.safe_airflow = self.sim.nominal_input(0.0, 0.0)[2:6]
-        self.exit_when_done = bool(get("exit_when_done"))
+        self.mode = params.mode
+        self.command_timeout_s = params.command_timeout_s
+        self.silence_timeout_s = params.silence_timeout_s
+        self.expected = {"coolant": params.expect_coolant_command, "airflow": params.expect_airflow_command}
+        self.safe_coolant = np.array([params.safe_battery_flow_kg_s, params.safe_cabin_flow_kg_s])
+        self.safe_airflow = nominal_airflow(scenario)
+        self.exit_when_done = params.exit_when_done
 
         self.pub = {
-            "clock": lean_publisher(self, Clock, "/clock", 10),
-            "cabin": lean_publisher(self, CabinState, TOPICS["cabin"], STATE_QOS),
-            "coolant": lean_publisher(self, CoolantState, TOPICS["coolant"], STATE_QOS),
-            "battery": lean_publisher(self, BatteryState, TOPICS["battery"], STATE_QOS),
-            "vehicle": lean_publisher(self, VehicleState, TOPICS["vehicle"], STATE_QOS),
-            "door": lean_publisher(self, DoorEvent, TOPICS["door"], DOOR_QOS),
-            "diagnostics": lean_publisher(self, DiagnosticArray, "/diagnostics", 10),
+            "clock": publisher_without_qos_events(self, Clock, TOPICS["clock"], CLOCK_QOS),
+            "cabin": publisher_without_qos_events(self, CabinState, TOPICS["cabin"], STATE_QOS),
+            "coolant": publisher_without_qos_events(self, CoolantState, TOPICS["coolant"], STATE_QOS),
+            "battery": publisher_without_qos_events(self, BatteryState, TOPICS["battery"], STATE_QOS),
+            "vehicle": publisher_without_qos_events(self, VehicleState, TOPICS["vehicle"], STATE_QOS),
+            "door": publisher_without_qos_events(self, DoorEvent, TOPICS["door"], DOOR_QOS),
+            "diagnostics": publisher_without_qos_events(self, DiagnosticArray, TOPICS["diagnostics"], DIAGNOSTICS_QOS),
         }
-        lean_subscription(self, CoolantFlowCommand, TOPICS["coolant_cmd"], self._on_coolant, COMMAND_QOS)
-        lean_subscription(self, SectionAirflowCommand, TOPICS["airflow_cmd"], self._on_airflow, COMMAND_QOS)
+        subscription_without_qos_events(self, CoolantFlowCommand, TOPICS["coolant_cmd"], self._on_coolant, COMMAND_QOS)
+        subscription_without_qos_events(self, SectionAirflowCommand, TOPICS["airflow_cmd"], self._on_airflow, COMMAND_QOS)
 
         # Last good command of each kind and the simulated time it answered [s].
         self.held = {"coolant": (self.safe_coolant.copy(), -np.inf), "airflow": (self.safe_airflow.copy(), -np.inf)}
@@ -107,32 +124,14 @@ class PlantNode(Node):
         self.started = False
         self.finished = False
         self._published_wall = 0.0
-        self._door_state = self.sim.door_open_at(0.0)
         self._doors_announced = 0
-        self._startup_wall = time.monotonic()
-        self._wait_for = {TOPICS["cabin"]: int(get("wait_for_subscribers"))}
-        for item in get("wait_for_topics"):
-            if item:
-                topic, _, count = item.rpartition(":")
-                if not count.isdigit():
-                    raise ConfigError("parameters", "wait_for_topics", f"'{item}' has no count", "'topic:count'")
-                self._wait_for[topic] = int(count)
-        self._startup_timeout_s = self._number("startup_timeout_s")
-        self._startup_grace_s = self._number("startup_grace_s")
-        self._listeners_since: float | None = None  # wall time the expected listeners were first all there
+        listeners = params.listeners()
+        self._readiness = ReadinessGate(lambda: all(self._readers(t) >= n for t, n in listeners.items()),
+                                        params.startup_timeout_s, params.startup_grace_s)
         if self.mode == "lockstep":
             self.create_timer(0.002, self._lockstep_watchdog)
         else:
-            self.create_timer(self.sim.step_s / real_time_factor, self._realtime_tick)
-
-    def _number(self, name: str, positive: bool = False) -> float:
-        """A float parameter that must be finite and >= 0 (> 0 with ``positive``)."""
-        value = self.get_parameter(name).value
-        number = float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else math.nan
-        if not math.isfinite(number) or number < 0 or (positive and number == 0):
-            allowed = "a finite number > 0" if positive else "a finite number >= 0"
-            raise ConfigError("parameters", name, f"{value!r} is not allowed", allowed)
-        return number
+            self.create_timer(self.sim.step_s / params.real_time_factor, self._realtime_tick)
 
     # ------------------------------------------------------------------ commands in
     def _accept(self, kind: str, stamp, values: list[float]) -> None:
@@ -150,10 +149,10 @@ class PlantNode(Node):
             self._advance()
 
     def _on_coolant(self, msg: CoolantFlowCommand) -> None:
-        self._accept("coolant", msg.header.stamp, [msg.battery_flow_kg_s, msg.cabin_flow_kg_s])
+        self._accept("coolant", msg.header.stamp, coolant_flows(msg))
 
     def _on_airflow(self, msg: SectionAirflowCommand) -> None:
-        self._accept("airflow", msg.header.stamp, list(msg.airflow_kg_s))
+        self._accept("airflow", msg.header.stamp, airflow_flows(msg))
 
     def _step_complete(self) -> bool:
         return all(kind in self.pending for kind, wanted in self.expected.items() if wanted)
@@ -203,7 +202,7 @@ class PlantNode(Node):
                             passengers_boarding=0 if is_open else event.passengers_boarding,
                             occupants=list(self.sim.occupants_at(t_change)))
             msg.header.stamp = to_time(t_change)
-            msg.header.frame_id = "ev"
+            msg.header.frame_id = FRAME_ID
             self.pub["door"].publish(msg)
             self._doors_announced += 1
 
@@ -230,16 +229,8 @@ class PlantNode(Node):
         own = next((pub for pub in self.pub.values() if pub.topic_name == topic), None)
         return own.get_subscription_count() if own is not None else self.count_subscribers(topic)
 
-    def _ready_to_start(self) -> bool:
-        now = time.monotonic()
-        if self._listeners_since is None and all(self._readers(t) >= n for t, n in self._wait_for.items()):
-            self._listeners_since = now
-        if self._listeners_since is not None and now - self._listeners_since >= self._startup_grace_s:
-            return True
-        return now - self._startup_wall > self._startup_timeout_s
-
     def _start_if_ready(self) -> bool:
-        if not self.started and self._ready_to_start():
+        if not self.started and self._readiness.is_open():
             self.started = True
             self._publish_step()
         return self.started

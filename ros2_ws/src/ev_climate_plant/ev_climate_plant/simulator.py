@@ -14,16 +14,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import Scenario, VehicleParams, resolved_initial_state
 from .drive_cycle import DriveCycle, load_drive_cycle
-from .observation import INPUT_NAMES, STATE_NAMES, Observation
-from .thermal_model import (
-    DISTURBANCE_NAMES, ENERGY_NAMES, OUTPUT_NAMES, PlantModel, stored_energy, traction_power,
-)
+from .layouts import DISTURBANCE, ENERGY, INPUT, N_SECTIONS, OUTPUT, STATE
+from .limits import clamp_input, nominal_airflow, solar_heat_w
+from .observation import Observation
+from .physics.models import PlantModel, stored_energy
+from .physics.vehicle import traction_power
+from .scenario import Scenario, resolved_initial_state
+from .vehicle_params import VehicleParams
 
-__all__ = ["PlantSimulator", "DoorLogEntry", "initial_state"]
-
-_ID = {n: i for i, n in enumerate(DISTURBANCE_NAMES)}
+_D = DISTURBANCE.index
+_DOOR_OPEN = DISTURBANCE.indices(DISTURBANCE.groups["door_open"])     # per section 1..4
+_DOOR_SPILL = DISTURBANCE.indices(DISTURBANCE.groups["door_spill"])
 
 
 @dataclass(frozen=True)
@@ -38,11 +40,15 @@ class DoorLogEntry:
 
 
 def initial_state(scenario: Scenario) -> np.ndarray:
-    """Full plant state at t = 0 in STATE_NAMES order."""
+    """Full plant state at t = 0 in ``STATE`` order."""
     init = resolved_initial_state(scenario)
-    x = np.array([*init["coolant_c"], init["heated_air_c"], *init["section_c"], init["body_c"],
-                  init["battery_c"], init["soc"]], dtype=float)
-    assert x.shape == (len(STATE_NAMES),)
+    x = STATE.zeros()
+    x[STATE.slice("coolant")] = init["coolant_c"]
+    x[STATE.index("t_ha")] = init["heated_air_c"]
+    x[STATE.slice("sections")] = init["section_c"]
+    x[STATE.index("t_cb")] = init["body_c"]
+    x[STATE.index("t_bat")] = init["battery_c"]
+    x[STATE.index("soc")] = init["soc"]
     return x
 
 
@@ -68,7 +74,7 @@ class PlantSimulator:
         self.k = 0
         self.x = initial_state(scenario)
         self.u = self.nominal_input(0.0, 0.0)
-        self.energy: dict[str, float] = {n: 0.0 for n in ENERGY_NAMES}
+        self.energy: dict[str, float] = {n: 0.0 for n in ENERGY.names}
         self.stored_energy_initial_j = self.stored_energy_j()
         self.distance_m = 0.0
         self.door_events_log: list[DoorLogEntry] = []
@@ -83,8 +89,7 @@ class PlantSimulator:
 
     def nominal_input(self, m_b: float, m_c: float) -> np.ndarray:
         """Input with the given coolant split and the scenario's fixed air distribution [kg/s]."""
-        air = self.scenario.blower_flow_kg_s * np.asarray(self.scenario.nominal_split, dtype=float)
-        return np.array([m_b, m_c, *air], dtype=float)
+        return np.array([m_b, m_c, *nominal_airflow(self.scenario)], dtype=float)
 
     def occupants_at(self, t_s: float) -> tuple[int, int, int, int]:
         """Persons per section at ``t_s``: the initial ones plus everyone who boarded before."""
@@ -96,14 +101,14 @@ class PlantSimulator:
 
     def door_open_at(self, t_s: float) -> tuple[bool, bool, bool, bool]:
         """Whether each section's door is open at ``t_s``."""
-        state = [False] * 4
+        state = [False] * N_SECTIONS
         for ev in self._events:
             if ev.time_s <= t_s < ev.time_s + ev.duration_s:
                 state[ev.section - 1] = True
         return tuple(state)  # type: ignore[return-value]
 
     def disturbances(self, t_s: float) -> np.ndarray:
-        """Disturbance vector at the instant ``t_s`` (DISTURBANCE_NAMES order)."""
+        """Disturbance vector at the instant ``t_s`` (``DISTURBANCE`` order)."""
         return self._disturbances(t_s, None)
 
     def step_disturbances(self, t_s: float) -> np.ndarray:
@@ -112,14 +117,14 @@ class PlantSimulator:
 
     def _disturbances(self, t0: float, t1: float | None) -> np.ndarray:
         p, s = self.vehicle, self.scenario
-        d = np.zeros(len(DISTURBANCE_NAMES))
+        d = DISTURBANCE.zeros()
         t_mid = t0 if t1 is None else 0.5 * (t0 + t1)
         amb = s.ambient_temperature_c
         speed = self.cycle.speed_at(t_mid)
-        d[_ID["t_amb"]] = amb
-        d[_ID["speed"]] = speed
-        d[_ID["p_traction"]] = traction_power(speed, self.cycle.acceleration_at(t_mid), amb, p)
-        d[_ID["q_sol"]] = s.solar_flux_w_m2 * p.window_area_m2 * p.window_transmissivity
+        d[_D("t_amb")] = amb
+        d[_D("speed")] = speed
+        d[_D("p_traction")] = traction_power(speed, self.cycle.acceleration_at(t_mid), amb, p)
+        d[_D("q_sol")] = solar_heat_w(p, s)
         occ = np.asarray(s.occupants, dtype=float)
         tau = p.door_transport_delay_s
         for ev in self._events:
@@ -129,12 +134,12 @@ class PlantSimulator:
             # The plume reaches the other sections tau after opening, until the door closes
             # (= door_open(t) * door_open(t - tau) for an opening longer than tau).
             spill_frac = self._gate(t0, t1, t_open + tau, t_close)
-            d[_ID["door_open1"] + k] += open_frac
-            for i in range(4):
+            d[_DOOR_OPEN[k]] += open_frac
+            for i in range(N_SECTIONS):
                 if i != k:
-                    d[_ID["door_spill1"] + i] += spill_frac
+                    d[_DOOR_SPILL[i]] += spill_frac
             occ[k] += ev.passengers_boarding * self._gate(t0, t1, t_close, math.inf)
-        d[_ID["q_occ1"]:_ID["q_occ4"] + 1] = occ * p.occupant_heat_w
+        d[DISTURBANCE.slice("q_occ")] = occ * p.occupant_heat_w
         return d
 
     @staticmethod
@@ -150,16 +155,16 @@ class PlantSimulator:
             x=self.x.copy(),
             ambient_c=float(self.scenario.ambient_temperature_c),
             speed_m_s=self.cycle.speed_at(self.t_s),
-            traction_power_w=float(self.disturbances(self.t_s)[_ID["p_traction"]]),
+            traction_power_w=float(self.disturbances(self.t_s)[_D("p_traction")]),
             door_open=self.door_open_at(self.t_s),
             occupants=self.occupants_at(self.t_s),
             u_applied=self.u.copy(),
         )
 
     def outputs(self) -> dict[str, float]:
-        """Algebraic outputs (OUTPUT_NAMES) at the current state, last input and current disturbances."""
+        """Algebraic outputs (``OUTPUT``) at the current state, last input and current disturbances."""
         y = np.asarray(self.model.outputs(self.x, self.u, self.disturbances(self.t_s))).ravel()
-        return {n: float(v) for n, v in zip(OUTPUT_NAMES, y)}
+        return OUTPUT.as_dict(y)
 
     def stored_energy_j(self) -> float:
         """Thermal energy stored in all thermal masses relative to 0 degC [J]."""
@@ -173,32 +178,22 @@ class PlantSimulator:
 
     # ---------------------------------------------------------------- stepping
     def clamp_input(self, u) -> tuple[np.ndarray, tuple[str, ...]]:
-        """Physical limits: branches [0, branch max], m_b + m_c <= pump max (scaled), air per
-        section [0, section max], total air <= the scenario's blower flow (scaled).
+        """The plant's physical limits (:func:`ev_climate_plant.limits.clamp_input`).
 
         Returns the clamped input and the names of the inputs that were changed.
         Raises ValueError on a wrong shape or non-finite values.
         """
         u = np.asarray(u, dtype=float).ravel()
-        if u.shape != (len(INPUT_NAMES),):
-            raise ValueError(f"u must have {len(INPUT_NAMES)} entries {INPUT_NAMES}, got shape {u.shape}")
+        if u.shape != (INPUT.size,):
+            raise ValueError(f"u must have {INPUT.size} entries {INPUT.names}, got shape {u.shape}")
         if not np.all(np.isfinite(u)):
             raise ValueError(f"u must be finite, got {u.tolist()}")
-        p = self.vehicle
-        c = u.copy()
-        c[0:2] = np.clip(c[0:2], 0.0, p.branch_flow_max_kg_s)
-        total = c[0] + c[1]
-        if total > p.pump_flow_max_kg_s:
-            c[0:2] *= p.pump_flow_max_kg_s / total
-        c[2:6] = np.clip(c[2:6], 0.0, p.section_air_flow_max_kg_s)
-        air = c[2:6].sum()
-        if air > self.scenario.blower_flow_kg_s * (1 + 1e-9):
-            c[2:6] *= self.scenario.blower_flow_kg_s / air
-        changed = tuple(n for n, a, b in zip(INPUT_NAMES, u, c) if abs(a - b) > 1e-12)
+        c = clamp_input(u, self.vehicle, self.scenario)
+        changed = tuple(n for n, a, b in zip(INPUT.names, u, c) if abs(a - b) > 1e-12)
         return c, changed
 
     def step(self, u) -> None:
-        """Apply ``u`` (6 flows [kg/s], INPUT_NAMES order) for one step and advance time."""
+        """Apply ``u`` (6 flows [kg/s], ``INPUT`` order) for one step and advance time."""
         c, changed = self.clamp_input(u)
         self.last_clamped = changed
         if changed:
@@ -208,9 +203,9 @@ class PlantSimulator:
         d = self.step_disturbances(t0)
         x_next, de = self._step(self.x, c, d)
         self.x = np.asarray(x_next, dtype=float).ravel()
-        for n, v in zip(ENERGY_NAMES, np.asarray(de).ravel()):
+        for n, v in zip(ENERGY.names, np.asarray(de).ravel()):
             self.energy[n] += float(v)
-        self.distance_m += d[_ID["speed"]] * self.step_s
+        self.distance_m += d[_D("speed")] * self.step_s
         self.k += 1
         self.t_s = self.k * self.step_s
         self._log_doors(t0, self.t_s)

@@ -6,10 +6,12 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from pydantic import ValidationError
 
-from ev_climate_plant.config import (
-    ConfigError, Scenario, VehicleParams, load_scenario, load_vehicle_params, scenario_to_dict,
-)
+from ev_climate_plant.loading import load_scenario, load_vehicle_params
+from ev_climate_plant.scenario import Scenario, scenario_to_dict
+from ev_climate_plant.validation import ConfigError
+from ev_climate_plant.vehicle_params import VehicleParams
 
 BASE = """\
 name: test
@@ -47,7 +49,7 @@ def test_scenario_to_dict_is_json_and_resolves_defaults():
 
 def test_models_are_frozen():
     s = load_scenario()
-    with pytest.raises(Exception):
+    with pytest.raises(ValidationError, match="frozen"):
         s.name = "other"  # type: ignore[misc]
 
 
@@ -164,7 +166,7 @@ def test_partial_vehicle_file_keeps_defaults(tmp_path):
 
 
 def test_scenario_direct_construction_validates_door_overlap():
-    with pytest.raises(Exception) as info:
+    with pytest.raises(ValidationError) as info:
         Scenario(name="x", ambient_temperature_c=0, duration_s=100,
                  door_events=[dict(time_s=10, duration_s=20, section=1), dict(time_s=20, duration_s=5, section=2)])
     assert "overlaps" in str(info.value)

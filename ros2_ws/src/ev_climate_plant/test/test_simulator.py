@@ -1,20 +1,21 @@
 """Plant simulator: drive cycle, energy balance, door response, consumption, determinism."""
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
-from ev_climate_plant.config import Scenario, load_scenario, load_vehicle_params
 from ev_climate_plant.drive_cycle import load_drive_cycle
-from ev_climate_plant.observation import STATE_NAMES, Observation
+from ev_climate_plant.layouts import INPUT, STATE
+from ev_climate_plant.loading import load_scenario, load_vehicle_params
+from ev_climate_plant.observation import Observation
+from ev_climate_plant.physics.models import PlantModel
+from ev_climate_plant.scenario import Scenario
 from ev_climate_plant.simulator import PlantSimulator
 
 P = load_vehicle_params()
 CASE = load_scenario()
-IS = {n: i for i, n in enumerate(STATE_NAMES)}
-SEC = slice(IS["t_s1"], IS["t_s4"] + 1)
+IS = STATE.index
+SEC = STATE.slice("sections")
 
 
 def scenario(**changes) -> Scenario:
@@ -36,14 +37,13 @@ def p_controller(sim: PlantSimulator) -> np.ndarray:
     return sim.nominal_input(0.05, m_c)
 
 
-def run(sc: Scenario, controller=p_controller) -> tuple[PlantSimulator, np.ndarray, float]:
+def run(sc: Scenario, controller=p_controller) -> tuple[PlantSimulator, np.ndarray]:
     sim = PlantSimulator(P, sc)
     xs = [sim.x.copy()]
-    t0 = time.perf_counter()
     while not sim.done:
         sim.step(controller(sim))
         xs.append(sim.x.copy())
-    return sim, np.array(xs), time.perf_counter() - t0
+    return sim, np.array(xs)
 
 
 @pytest.fixture(scope="module")
@@ -74,10 +74,19 @@ def test_case_study_door_opens_during_a_stop():
 
 
 # ------------------------------------------------------------------------------ case study
-def test_case_study_runs_fast_and_closes_energy_balance(case_run):
-    sim, xs, wall = case_run
+def test_step_function_is_built_once_per_run(monkeypatch):
+    """What makes a run fast (no wall-clock threshold): the RK4 CasADi function is built once, not per step."""
+    builds = []
+    original = PlantModel.energy_step_function
+    monkeypatch.setattr(PlantModel, "energy_step_function",
+                        lambda self, *a, **k: builds.append(a) or original(self, *a, **k))
+    sim, xs = run(scenario(duration_s=20.0, door_events=[]))
+    assert len(xs) == 21 and builds == [(CASE.step_s, sim.substeps)]
+
+
+def test_case_study_closes_energy_balance(case_run):
+    sim, xs = case_run
     assert sim.t_s == pytest.approx(2738.0) and sim.done
-    assert wall < 2.0, f"{wall:.2f} s wall for 2738 s simulated"
     e = sim.energy
     heat_in = e["heater_heat"] + e["joule_heat"] + e["solar_heat"] + e["occupant_heat"]
     losses = e["ambient_loss"] + e["door_loss"]
@@ -91,19 +100,19 @@ def test_case_study_runs_fast_and_closes_energy_balance(case_run):
 
 
 def test_case_study_warms_up_before_the_door_opens(case_run):
-    sim, xs, _ = case_run
+    sim, xs = case_run
     t_door = int(CASE.door_events[0].time_s)
     means = np.array([cabin_mean(x) for x in xs])
     warm = int(np.argmax(means >= 22.0))
     assert 10 * 60 < warm < 25 * 60
     assert np.all(np.abs(xs[t_door, SEC] - 23.0) < 2.5)
-    assert xs[-1, IS["t_bat"]] > xs[0, IS["t_bat"]] + 10.0
+    assert xs[-1, IS("t_bat")] > xs[0, IS("t_bat")] + 10.0
 
 
 def test_door_opening_response(case_run, no_door_run):
     """Section 4 drops most, section 3 more than 1 and 2, nothing elsewhere within the delay tau."""
-    _, xs, _ = case_run
-    _, ref, _ = no_door_run
+    _, xs = case_run
+    _, ref = no_door_run
     ev = CASE.door_events[0]
     tau = 3.0                                      # the paper's transport delay (not the parameter under test)
     t0, t1 = int(ev.time_s), int(ev.time_s + ev.duration_s)
@@ -117,7 +126,7 @@ def test_door_opening_response(case_run, no_door_run):
     assert drop[3] < drop[2] < min(drop[0], drop[1])
     assert drop[2] < -0.5 and max(drop[0], drop[1]) < -0.05
     # recovery: passenger heat and the controller bring section 4 back within 300 s
-    assert abs(xs[t1 + 300, IS["t_s4"]] - 23.0) < 2.0
+    assert abs(xs[t1 + 300, IS("t_s4")] - 23.0) < 2.0
 
 
 def test_observation_and_boarding(case_run):
@@ -143,8 +152,8 @@ def test_observation_and_boarding(case_run):
 
 
 def test_deterministic(case_run):
-    _, xs, _ = case_run
-    _, xs2, _ = run(CASE)
+    _, xs = case_run
+    _, xs2 = run(CASE)
     assert np.array_equal(xs, xs2)
 
 
@@ -152,7 +161,7 @@ def test_deterministic(case_run):
 def test_no_heating_relaxes_towards_ambient():
     sc = scenario(initial={"section_c": [20.0] * 4, "body_c": 15.0, "heated_air_c": 20.0, "soc": 0.8},
                   door_events=[], drive_cycle={"name": "udds", "repetitions": 1})
-    sim, xs, _ = run(sc, lambda s: np.zeros(6))
+    sim, xs = run(sc, lambda s: INPUT.zeros())
     means = np.array([cabin_mean(x) for x in xs])
     assert means[-1] < means[0] - 10.0
     assert np.all(np.diff(means) < 1e-9)                      # monotone cooling
@@ -161,7 +170,7 @@ def test_no_heating_relaxes_towards_ambient():
 
 
 def test_constant_heating_reaches_setpoint():
-    sim, xs, _ = run(scenario(door_events=[]), lambda s: s.nominal_input(0.0, 0.035))
+    sim, xs = run(scenario(door_events=[]), lambda s: s.nominal_input(0.0, 0.035))
     assert np.all(np.abs(xs[-1, SEC] - 23.0) < 1.5)
     assert np.all(np.abs(xs[-300:, SEC] - xs[-1, SEC]).max(axis=0) < 1.0)   # settled
 
@@ -175,7 +184,7 @@ def test_udds_consumption_at_mild_temperature():
     A battery-side result between 9.5 and 16 kWh/100 km is therefore plausible.
     """
     sc = scenario(ambient_temperature_c=22.0, door_events=[], drive_cycle={"name": "udds", "repetitions": 1})
-    sim, _, _ = run(sc, lambda s: np.zeros(6))
+    sim, _ = run(sc, lambda s: INPUT.zeros())
     km = sim.distance_m / 1e3
     kwh_100km = sim.energy["battery_terminal"] / 3.6e6 / km * 100
     assert km == pytest.approx(11.99, abs=0.01)
@@ -193,9 +202,9 @@ def test_input_clamping_and_validation():
     assert set(sim.last_clamped) == {"m_b", "m_c", "m_a1", "m_a2"} and sim.clamp_count == 1
     sim.step(sim.nominal_input(0.1, 0.1))
     assert sim.last_clamped == () and sim.clamp_count == 1
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="u must be finite"):
         sim.step([np.nan, 0, 0, 0, 0, 0])
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="u must have 6 entries"):
         sim.step([0.1, 0.1])
     assert sim.t_s == 2.0
 

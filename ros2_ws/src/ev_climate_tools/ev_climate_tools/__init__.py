@@ -1,9 +1,8 @@
-"""Recording, replay and recovery of rosbag2-layout MCAP bags for the EV climate project.
+"""The paper's case study and its analysis, built on ev_climate_bag (bags) and the graph.
 
-Modules: ``message_definitions`` (rosbag2 schema text, type hashes), ``rosbag2_mcap``
-(BagWriter, read_bag, recover_bag), ``qos`` (rclpy QoS <-> rosbag2 dicts),
-``recorder_node`` (Recorder node + CLI), ``replay`` (Player node + CLI),
-``recover_bag`` (recovery CLI).  ROS-free modules import without rclpy.
+Modules: ``case_study`` (run-case-study CLI: every controller's graph, recorded, analysed),
+``graph`` (the nodes of one run), ``trajectory`` (a run's bag -> arrays), ``metrics``
+(door-opening metrics), ``report`` (report.md, report CLI), ``readme_tables`` (README's results tables), ``figures``,
+``bench`` + ``bench_graph`` (real-time benchmark), ``soak`` (long-run check), ``usage``
+(the CLI error).
 """
-
-__all__ = ['message_definitions', 'qos', 'recorder_node', 'replay', 'rosbag2_mcap']

@@ -9,6 +9,7 @@ Measures, in one run on this machine:
   would write, ``nlpsol('ipopt')`` default options, warm start = previous solution), their
   ratio and the relative difference of the two closed loops' tracking costs;
 * solve time against the horizon length (10, 20, 40, 80 steps);
+* wall time of the pure plant simulator over the case study (nominal input);
 * real-time factor (simulated s per wall s) of every controller over the ROS graph,
   multi-process and in-process, and the wall time of the whole multi-process case study;
 * the per-message cost of the ROS transport (publish -> callback) and peak RSS per node.
@@ -20,20 +21,18 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import tempfile
-import threading
 import time
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
-from ev_climate_plant.config import load_scenario, load_vehicle_params
+from ev_climate_plant.loading import load_scenario, load_vehicle_params
 from ev_climate_plant.simulator import PlantSimulator
-from ev_climate_plant.thermal_model import lumped_state
+from ev_climate_plant.physics.models import lumped_state
+from ev_climate_tools.metrics import CONTROLLERS
 
 HORIZONS = (10, 20, 40, 80)
-CONTROLLERS = ("hierarchical", "single_layer", "rule_based")
 
 
 # ---------------------------------------------------------------------------- solver timing
@@ -60,15 +59,17 @@ def closed_loop_costs(run: dict, vehicle: Any, scenario: Any) -> dict:
     [opening, closing + the lower layer's longest recovery], the same steps in every run
     (the steps the layer is active differ from run to run).
     """
-    from ev_climate_mpc.controllers import Activation
+    from ev_climate_mpc.lower_layer import Activation
     from ev_climate_mpc.lower_ocp import LowerParams
-    from ev_climate_mpc.upper_ocp import T_BAT, T_CAB, UpperParams
+    from ev_climate_mpc.upper_ocp import UpperParams
+    from ev_climate_plant.layouts import LUMPED_STATE
 
     sp, dt = scenario.setpoints, float(run["t"][1] - run["t"][0])
     alpha = UpperParams().alpha
     xl = np.array([lumped_state(x, vehicle) for x in run["x"][1:]])
-    upper = dt * float(np.sum(alpha * (sp.cabin_c - xl[:, T_CAB]) ** 2
-                              + (1 - alpha) * (sp.battery_c - xl[:, T_BAT]) ** 2))
+    t_cab, t_bat = LUMPED_STATE.index("t_cab"), LUMPED_STATE.index("t_bat")
+    upper = dt * float(np.sum(alpha * (sp.cabin_c - xl[:, t_cab]) ** 2
+                              + (1 - alpha) * (sp.battery_c - xl[:, t_bat]) ** 2))
     t, window = run["t"], np.zeros(len(run["t"]), bool)
     for ev in scenario.door_events:
         end = ev.time_s + ev.duration_s + Activation().max_recovery_s
@@ -90,7 +91,7 @@ def bench_scenario(scenario: Any, duration_s: float = BENCH_S) -> Any:
     a warmed-up cabin), door 4 open at DOOR_OPEN_S for DOOR_DURATION_S with one passenger
     boarding (as in the case study, where it opens at 2394 s), ``duration_s`` long [s].
     """
-    from ev_climate_plant.config import Scenario
+    from ev_climate_plant.scenario import Scenario
 
     data = scenario.model_dump()
     data.update(duration_s=duration_s,
@@ -184,130 +185,35 @@ def horizon_scaling(vehicle: Any, scenario: Any, steps: int, log) -> dict:
     """Median solve time [ms] per horizon length, both layers."""
     from ev_climate_mpc.lower_ocp import LowerOcp, LowerParams, lower_disturbance
     from ev_climate_mpc.upper_ocp import UpperOcp, UpperParams, upper_disturbance
-    from ev_climate_plant.thermal_model import section_state
+    from ev_climate_plant.layouts import INPUT
+    from ev_climate_plant.physics.models import section_state
 
     obs = _door_observation(vehicle, scenario)
     out: dict[str, dict[str, float]] = {"upper": {}, "lower": {}}
     for n in HORIZONS:
         log(f"horizon {n} ...")
         up = UpperOcp(vehicle, scenario, UpperParams(horizon=n))
-        t = _timed_solves(up.solve, lumped_state(obs.x, vehicle), obs.u_applied[:2],
+        t = _timed_solves(up.solve, lumped_state(obs.x, vehicle), obs.u_applied[INPUT.slice("coolant")],
                           upper_disturbance(obs, vehicle, scenario), steps)
         out["upper"][str(n)] = float(np.median(t) * 1e3)
         lo = LowerOcp(vehicle, scenario, LowerParams(horizon=n))
-        t = _timed_solves(lo.solve, section_state(obs.x), obs.u_applied[2:],
+        t = _timed_solves(lo.solve, section_state(obs.x), obs.u_applied[INPUT.slice("airflow")],
                           lower_disturbance(obs, vehicle, scenario), steps)
         out["lower"][str(n)] = float(np.median(t) * 1e3)
     return out
 
 
-# ---------------------------------------------------------------------------- ROS graph
-class RssSampler:
-    """Peak RSS [MB] per child node process, sampled every ``period_s`` in a thread."""
+def plant_simulation_s(vehicle: Any, scenario: Any) -> float:
+    """Wall time [s] of the pure plant simulator over ``scenario`` at the nominal input.
 
-    def __init__(self, period_s: float = 0.2) -> None:
-        import psutil
-        self._me, self._period = psutil.Process(), period_s
-        self.peak_mb: dict[str, float] = {}
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-
-    def __enter__(self) -> "RssSampler":
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self._stop.set()
-        self._thread.join()
-
-    def _run(self) -> None:
-        while not self._stop.wait(self._period):
-            for child in self._me.children(recursive=True):
-                try:
-                    name = _node_name(child.cmdline())
-                    mb = child.memory_info().rss / 2 ** 20
-                except Exception:  # the process ended between listing and reading
-                    continue
-                if name:
-                    self.peak_mb[name] = max(self.peak_mb.get(name, 0.0), mb)
-
-
-def _node_name(cmdline: list[str]) -> str:
-    """Node name of a child's command line (``-r __node:=NAME`` or the module)."""
-    for arg in cmdline:
-        if arg.startswith("__node:="):
-            return arg.split(":=", 1)[1]
-    if "-m" in cmdline:
-        return cmdline[cmdline.index("-m") + 1].rsplit(".", 1)[-1]
-    return ""
-
-
-def graph_runs(controllers: tuple[str, ...], log) -> tuple[dict, float, dict]:
-    """Real-time factors per controller (multi-process, in-process), the wall time of the
-    multi-process case study [s] and the peak RSS per node [MB]."""
-    from ev_climate_tools import case_study as cs
-
-    rtf: dict[str, dict[str, float]] = {c: {} for c in controllers}
-    total, rss = 0.0, {}
-    with tempfile.TemporaryDirectory() as tmp:
-        for in_process in (False, True):
-            args = ["--out", str(Path(tmp) / "out")] + (["--in-process"] if in_process else [])
-            plan = cs.make_plan(cs.parse_args(args))
-            runner = cs.run_in_process if in_process else cs.run_multi_process
-            mode = "in_process" if in_process else "multi_process"
-            for controller in controllers:
-                stage = Path(tmp) / f"{mode}_{controller}"
-                stage.mkdir()
-                log(f"case study, {controller}, {mode} ...")
-                with RssSampler() as sampler:
-                    t0 = time.perf_counter()
-                    runner(plan, controller, stage, lambda _t: None)
-                    wall = time.perf_counter() - t0
-                rtf[controller][mode] = plan.duration_s / wall
-                if not in_process:
-                    total += wall
-                    rss.update({f"{controller}/{k}": round(v, 1)
-                                for k, v in sampler.peak_mb.items()})
-    import resource
-    rss["bench (in-process runs)"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-                                           / 1024, 1)
-    return rtf, total, rss
-
-
-def ros_message_latency_us(count: int = 2000) -> float:
-    """Median publish -> callback latency [us] of a CabinState between two nodes."""
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
-
-    from ev_climate_msgs.msg import CabinState
-
-    from .ros_isolation import isolated_context
-
-    with isolated_context() as ctx:
-        pub_node, sub_node = Node("bench_pub", context=ctx), Node("bench_sub", context=ctx)
-        received: list[float] = []
-        sub_node.create_subscription(CabinState, "/bench/cabin",
-                                     lambda _m: received.append(time.perf_counter()), 10)
-        pub = pub_node.create_publisher(CabinState, "/bench/cabin", 10)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(pub_node)
-        ex.add_node(sub_node)
-        deadline = time.monotonic() + 10.0
-        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
-            ex.spin_once(timeout_sec=0.05)
-        lat, msg = [], CabinState()
-        for _ in range(count):
-            n = len(received)
-            t0 = time.perf_counter()
-            pub.publish(msg)
-            while len(received) == n and time.perf_counter() - t0 < 1.0:
-                ex.spin_once(timeout_sec=0.1)
-            if len(received) > n:
-                lat.append(received[-1] - t0)
-        ex.shutdown()
-        pub_node.destroy_node()
-        sub_node.destroy_node()
-    return float(np.median(lat) * 1e6) if lat else float("nan")
+    (A timing, so measured here rather than asserted in a test, where machine load decides.)
+    """
+    sim = PlantSimulator(vehicle, scenario)
+    u = sim.nominal_input(0.05, 0.15)
+    t0 = time.perf_counter()
+    while not sim.done:
+        sim.step(u)
+    return time.perf_counter() - t0
 
 
 # ---------------------------------------------------------------------------- report
@@ -343,6 +249,7 @@ def table(result: dict) -> str:
     for layer in ("upper", "lower"):
         h = result["horizon_scaling"][layer]
         lines.append(f"{layer:<8} " + "  ".join(f"{h[str(n)]:7.2f}" for n in HORIZONS))
+    lines.append(f"plant simulator, {result['plant_simulation_s']:.2f} s wall for the case study")
     if "real_time_factor" in result:
         lines += ["", f"{'controller':<14} {'RTF multi-process':>18} {'RTF in-process':>15}"]
         for c, v in result["real_time_factor"].items():
@@ -373,7 +280,10 @@ def main(argv: list[str] | None = None) -> int:
                               "setup_s": time.perf_counter() - t0}
     result.update(layer_benchmark(vehicle, bench_scenario(scenario), args.until, log))
     result["horizon_scaling"] = horizon_scaling(vehicle, scenario, 30, log)
+    result["plant_simulation_s"] = plant_simulation_s(vehicle, scenario)
     if not args.no_graph:
+        from .bench_graph import graph_runs, ros_message_latency_us
+
         rtf, wall, rss = graph_runs(CONTROLLERS, log)
         result.update(real_time_factor=rtf, case_study_wall_s=wall, peak_rss_mb=rss)
         result["ros_message_latency_us"] = ros_message_latency_us()

@@ -24,15 +24,14 @@ from pathlib import Path
 import yaml
 
 from ev_climate_mpc.tuning import load_tuning
-from ev_climate_plant.config import ConfigError, load_scenario, load_vehicle_params, scenario_to_dict
+from ev_climate_plant.loading import load_scenario, load_vehicle_params
+from ev_climate_plant.scenario import scenario_to_dict
+from ev_climate_plant.validation import ConfigError
 
 from .graph import CONTROLLER_LAYERS, NodeSpec, controller_nodes, plant_node
+from .usage import UsageError
 
 DEFAULT_OUT = "results/case_study"
-
-
-class UsageError(Exception):
-    """A bad option or input file: one line for the user, exit code 2."""
 
 
 class RunFailed(Exception):
@@ -142,11 +141,13 @@ class ClockWatcher:
         from rclpy.qos import qos_profile_sensor_data
         from rosgraph_msgs.msg import Clock
 
+        from ev_climate_ros.topics import TOPICS
+
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = Node("case_study_progress", context=self.context)
         self.sim_time_s = 0.0
-        self.node.create_subscription(Clock, "/clock", self._on_clock, qos_profile_sensor_data)
+        self.node.create_subscription(Clock, TOPICS["clock"], self._on_clock, qos_profile_sensor_data)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
@@ -168,7 +169,7 @@ def _recorder_args(bag_dir: Path, custom_data_file: Path) -> list[str]:
 
 def run_multi_process(plan: RunPlan, controller: str, stage: Path, progress) -> None:
     """One controller run, one process per node; raises RunFailed if a node dies."""
-    from .ros_isolation import isolated_environ, lease_domain_id
+    from ev_climate_ros.isolation import isolated_environ, lease_domain_id
 
     lease = lease_domain_id()
     env = isolated_environ(lease.domain_id)
@@ -176,7 +177,7 @@ def run_multi_process(plan: RunPlan, controller: str, stage: Path, progress) -> 
     logs.mkdir(parents=True, exist_ok=True)
     custom = logs / "custom_data.yaml"
     custom.write_text(yaml.safe_dump({**plan.custom_data, "controller": controller}))
-    recorder = Child(NodeSpec("recorder", "ev_climate_tools.recorder_node"),
+    recorder = Child(NodeSpec("recorder", "ev_climate_bag.recorder_node"),
                      _recorder_args(stage / controller, custom), env, logs / "recorder.log")
     controllers = [Child(spec, spec.ros_args(), env, logs / f"{spec.name}.log")
                    for spec in controller_nodes(controller, plan.scenario_file, plan.vehicle_file, plan.tuning_file)]
@@ -223,8 +224,8 @@ def run_in_process(plan: RunPlan, controller: str, stage: Path, progress) -> Non
     from ev_climate_mpc.controller_node import ControllerNode
     from ev_climate_plant.plant_node import PlantNode
 
-    from .recorder_node import Recorder
-    from .ros_isolation import isolated_context
+    from ev_climate_bag.recorder_node import Recorder
+    from ev_climate_ros.isolation import isolated_context
 
     def overrides(spec: NodeSpec) -> list[Parameter]:
         return [Parameter(k, value=v) for k, v in spec.parameters.items()]
@@ -351,7 +352,8 @@ def main(argv: list[str] | None = None) -> int:
     except RunFailed as exc:
         print(f"run-case-study: run failed, no results reported: {exc}", file=sys.stderr)
         return 1
-    print(f"case study done in {time.monotonic() - started:.1f} s wall: {plan.out}/metrics.json, report.md, figures/")
+    print(f"case study done in {time.monotonic() - started:.1f} s wall: {plan.out}/metrics.json, report.md, "
+          "readme_tables.md, figures/")
     if "reductions_pct" in metrics and metrics["reductions_pct"]:
         print("hierarchical reductions vs the baselines (ours | paper):")
         print(_summary(metrics))

@@ -8,12 +8,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 # The layers (one node each) of every controller, defined once beside make_layer.
-from ev_climate_mpc.controllers import CONTROLLER_LAYERS
+from ev_climate_mpc.registry import CONTROLLER_LAYERS
+from ev_climate_ros.topics import STATE_KINDS, TOPICS
 
 __all__ = ["CONTROLLER_LAYERS", "NodeSpec", "controller_nodes", "plant_node"]
 
-STATE_TOPICS = ("/plant/cabin", "/plant/coolant", "/plant/battery", "/plant/vehicle")
-COMMAND_TOPICS = ("/control/coolant_flows", "/control/section_airflows")
+STATE_TOPICS = tuple(TOPICS[kind] for kind in STATE_KINDS)
+COMMAND_TOPICS = (TOPICS["coolant_cmd"], TOPICS["airflow_cmd"])
 
 
 @dataclass(frozen=True)
@@ -56,7 +57,7 @@ def plant_node(controller: str, scenario_file: str, vehicle_file: str, with_reco
     wait_topics = [f"{topic}:{listeners}" for topic in STATE_TOPICS]
     wait_topics += [f"{topic}:{1 + recorder}" for topic in COMMAND_TOPICS]  # the plant + the recorder
     if with_recorder:
-        wait_topics.append("/control/status:1")
+        wait_topics.append(f"{TOPICS['status']}:1")
     return NodeSpec("plant", "ev_climate_plant.plant_node", {
         "scenario_file": scenario_file, "vehicle_file": vehicle_file,
         "wait_for_subscribers": listeners,

@@ -3,8 +3,8 @@
 For each door event (opening at t_o, closing at t_c) and a recovery window
 R = [t_c, t_c + W]:
 
-- ``section4_drop_c``: T_door(t_o) - min of the door section's temperature over
-  [t_o, t_c + W] [K]. Named after the paper's section 4; it is the door's section.
+- ``door_section_drop_c``: T_door(t_o) - min of the door section's temperature over
+  [t_o, t_c + W] [K]. The paper calls it the drop of section 4, where its door opens.
 - ``max_section_gap_c``: max over R of (max_i T_si - min_i T_si) [K].
 - ``mean_cabin_overshoot_c``: max(0, max over [t_c, end] of (T_cab - T_set)) [K].
 - ``recovery_time_s``: time from t_c to the first cabin sample from which every
@@ -42,14 +42,14 @@ BASELINE_EPS = 1e-6
 
 #: reduction name -> metric key, in the order of the paper.
 REDUCED_METRICS = {
-    "section4_drop": "section4_drop_c",
+    "door_section_drop": "door_section_drop_c",
     "max_section_gap": "max_section_gap_c",
     "mean_cabin_overshoot": "mean_cabin_overshoot_c",
 }
 
 #: The paper's reported reductions [%] (abstract and section IV).
 PAPER_PCT = {
-    "section4_drop": {"vs_single_layer": 46.96, "vs_rule_based": 51.33},
+    "door_section_drop": {"vs_single_layer": 46.96, "vs_rule_based": 51.33},
     "max_section_gap": {"vs_single_layer": 86.4, "vs_rule_based": 78.7},
     "mean_cabin_overshoot": {"vs_single_layer": 87.9, "vs_rule_based": 95.17},
 }
@@ -170,7 +170,7 @@ def door_event_metrics(
         "t_close_s": t_c,
         "closed": window.closed,
         "passengers_boarding": window.boarding,
-        "section4_drop_c": float(drops[window.section - 1]),
+        "door_section_drop_c": float(drops[window.section - 1]),
         "section_drops_c": [float(d) for d in drops],
         "max_section_gap_c": gap,
         "gap_peak_t_s": gap_t,
@@ -294,7 +294,7 @@ def definitions(window_s: float, band_c: float) -> dict[str, str]:
         "time_axis": "header.stamp of each message (simulated time) [s]; t_o / t_c = stamps of the door's open / close messages",
         "recovery_window": f"R = [t_c, t_c + W], W = {w} s, cut at the next door opening",
         "horizon_end": "next door opening after t_c, else the last cabin stamp",
-        "section4_drop_c": f"T_door(t_o) - min over [t_o, t_c + {w} s] of the door section's temperature [K] (door section; section 4 in the paper)",
+        "door_section_drop_c": f"T_door(t_o) - min over [t_o, t_c + {w} s] of the door section's temperature [K] (the paper's section 4 drop)",
         "max_section_gap_c": "max over R of (max_i T_si - min_i T_si) [K]",
         "mean_cabin_overshoot_c": "max(0, max over [t_c, horizon_end] of (T_cab - T_set)) [K]",
         "recovery_time_s": f"time from t_c to the first cabin sample after which all four sections stay within T_set +/- {band_c:g} K until horizon_end [s]; 0 if inside at t_c; null if the last sample is outside",

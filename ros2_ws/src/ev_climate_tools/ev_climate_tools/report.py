@@ -22,6 +22,7 @@ from typing import Any
 
 import yaml
 
+from ev_climate_bag.records import BagError
 from ev_climate_tools.figures import FIGURE_FILES, write_figures
 from ev_climate_tools.metrics import (
     BASELINES,
@@ -32,11 +33,15 @@ from ev_climate_tools.metrics import (
     build_metrics,
     metrics_json,
 )
-from ev_climate_tools.trajectory import BagError, RunData, load_run
+from ev_climate_tools.readme_tables import readme_tables
+from ev_climate_tools.trajectory import RunData, load_run
+
+#: Text files of a report directory (beside figures/).
+TEXT_OUTPUTS = ("metrics.json", "report.md", "readme_tables.md")
 
 #: Rows of the per-controller table: metric key, label with unit.
 TABLE_ROWS = (
-    ("section4_drop_c", "door-section drop [K]"),
+    ("door_section_drop_c", "door-section drop [K]"),
     ("max_section_gap_c", "max section gap in R [K]"),
     ("mean_cabin_overshoot_c", "mean cabin overshoot [K]"),
     ("recovery_time_s", "recovery time [s]"),
@@ -141,9 +146,9 @@ def _evidence(red: str, base: str, first: dict[str, Any]) -> str:
     s = ours["door_section"]
     cabin_flow = (f" The cabin-side coolant flow averaged {fmt(ours['mean_cabin_flow_kg_s'])} kg/s vs "
                   f"{fmt(theirs['mean_cabin_flow_kg_s'])} kg/s (coolant_split.png).")
-    if red == "section4_drop":
-        return (f"Section {s} (the door's) dropped {fmt(ours['section4_drop_c'])} K with hierarchical vs "
-                f"{fmt(theirs['section4_drop_c'])} K with {base}. Over [t_o, t_c + W] hierarchical sent "
+    if red == "door_section_drop":
+        return (f"Section {s} (the door's) dropped {fmt(ours['door_section_drop_c'])} K with hierarchical vs "
+                f"{fmt(theirs['door_section_drop_c'])} K with {base}. Over [t_o, t_c + W] hierarchical sent "
                 f"{_airflow_share(ours, s)} to section {s}, {base} {_airflow_share(theirs, s)} "
                 f"(section_airflows.png).{cabin_flow}")
     if red == "max_section_gap":
@@ -208,13 +213,13 @@ def render_report(metrics: dict[str, Any], figures: dict[str, str]) -> str:
 
 
 def _swap_in(staging: Path, out_dir: Path) -> None:
-    """Move the staged figures/, metrics.json and report.md into ``out_dir`` by renames."""
+    """Move the staged figures/ and text outputs into ``out_dir`` by renames."""
     old = out_dir / "figures"
     if old.exists():
         old.rename(staging / "figures.old")  # inside staging, so it is removed with it
     (staging / "figures").rename(old)
-    os.replace(staging / "metrics.json", out_dir / "metrics.json")
-    os.replace(staging / "report.md", out_dir / "report.md")
+    for name in TEXT_OUTPUTS:
+        os.replace(staging / name, out_dir / name)
 
 
 def write_report(
@@ -222,8 +227,11 @@ def write_report(
     runs: dict[str, RunData],
     metrics: dict[str, Any],
     window_s: float = DEFAULT_WINDOW_S,
+    band_c: float = DEFAULT_BAND_C,
 ) -> dict[str, Path]:
-    """Write ``<out>/metrics.json``, ``<out>/report.md`` and ``<out>/figures/*.png``.
+    """Write ``<out>/metrics.json``, ``report.md``, ``readme_tables.md`` and ``figures/*.png``.
+
+    ``window_s`` [s] and ``band_c`` [K] are the recovery window and band of ``metrics``.
 
     Everything is produced in a staging directory inside ``out_dir`` and moved
     in by renames, so a failure while plotting or rendering leaves the previous
@@ -237,10 +245,12 @@ def write_report(
         rel = {k: f"figures/{FIGURE_FILES[k]}" for k in figs}
         (staging / "metrics.json").write_text(metrics_json(metrics), encoding="utf-8")
         (staging / "report.md").write_text(render_report(metrics, rel), encoding="utf-8")
+        (staging / "readme_tables.md").write_text(readme_tables(metrics, window_s, band_c),
+                                                  encoding="utf-8")
         _swap_in(staging, out_dir)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
-    written = {"metrics.json": out_dir / "metrics.json", "report.md": out_dir / "report.md"}
+    written = {name: out_dir / name for name in TEXT_OUTPUTS}
     written.update({FIGURE_FILES[k]: out_dir / "figures" / FIGURE_FILES[k] for k in figs})
     return written
 
@@ -314,12 +324,13 @@ def main(argv: list[str] | None = None) -> int:
     scenario = next((runs[n].scenario for n in CONTROLLERS if n in runs and runs[n].scenario), None)
     metrics = build_metrics(runs, scenario, relative_bag_paths(runs, out), args.window, args.band)
     try:
-        written = write_report(out, runs, metrics, args.window)
+        written = write_report(out, runs, metrics, args.window, args.band)
     except OSError as err:
         print(f"error: {out}: cannot write the outputs (expected a writable directory: {err.strerror})",
               file=sys.stderr)
         return 2
-    print(f"wrote {written['report.md']}, {written['metrics.json']} and {len(written) - 2} figures")
+    print(f"wrote {written['report.md']}, {written['metrics.json']}, {written['readme_tables.md']} "
+          f"and {len(written) - len(TEXT_OUTPUTS)} figures")
     return 0
 
 

@@ -25,19 +25,18 @@ from pathlib import Path
 import psutil
 import yaml
 
-from ev_climate_plant.config import ConfigError, load_scenario, load_vehicle_params
+from ev_climate_plant.loading import load_scenario, load_vehicle_params
+from ev_climate_plant.validation import ConfigError
 from ev_climate_plant.drive_cycle import load_drive_cycle
 from ev_climate_plant.simulator import PlantSimulator
+
+from .usage import UsageError
 
 WARMUP_S = 600.0            # simulated time before the reference sample: solvers built, first doors seen [s]
 DOOR_OPEN_S = 30.0          # how long each door stays open [s]
 MAX_RSS_GROWTH_MB = 50.0    # allowed RSS growth after the warm-up [MiB]; a leak per step exceeds it in hours
 MAX_BALANCE_ERROR = 1e-8    # allowed |energy-balance error| / heat throughput [-]; round-off is ~1e-12
 _HEAT_TERMS = ("heater_heat", "joule_heat", "solar_heat", "occupant_heat", "door_loss", "ambient_loss")
-
-
-class UsageError(Exception):
-    """A bad option: one line for the user, exit code 2."""
 
 
 @dataclass
@@ -105,7 +104,7 @@ def _sample(sim: PlantSimulator, started: float) -> Sample:
 
 def run_pure(scenario_file: Path, on_step: Callable[[PlantSimulator], None]) -> PlantSimulator:
     """The scenario through the pure closed loop (no history kept: memory must stay flat)."""
-    from ev_climate_mpc.controllers import make_controller
+    from ev_climate_mpc.registry import make_controller
 
     vehicle, scenario = load_vehicle_params(), load_scenario(str(scenario_file))
     sim = PlantSimulator(vehicle, scenario)
@@ -125,7 +124,7 @@ def run_graph(scenario_file: Path, on_step: Callable[[PlantSimulator], None]) ->
     from ev_climate_mpc.controller_node import ControllerNode
     from ev_climate_plant.plant_node import PlantNode
 
-    from .ros_isolation import isolated_context
+    from ev_climate_ros.isolation import isolated_context
 
     with isolated_context() as context:
         common = [Parameter("scenario_file", value=str(scenario_file)), Parameter("use_sim_time", value=True)]

@@ -19,14 +19,18 @@ import numpy as np
 import yaml
 from rosbags.highlevel import AnyReader
 
-TOPIC_CABIN = "/plant/cabin"
-TOPIC_COOLANT = "/plant/coolant"
-TOPIC_BATTERY = "/plant/battery"
-TOPIC_VEHICLE = "/plant/vehicle"
-TOPIC_DOOR = "/plant/door"
-TOPIC_FLOWS = "/control/coolant_flows"
-TOPIC_AIRFLOWS = "/control/section_airflows"
-TOPIC_STATUS = "/control/status"
+from ev_climate_bag.metadata import read_metadata
+from ev_climate_bag.records import BagError
+from ev_climate_ros.topics import TOPICS
+
+TOPIC_CABIN = TOPICS["cabin"]
+TOPIC_COOLANT = TOPICS["coolant"]
+TOPIC_BATTERY = TOPICS["battery"]
+TOPIC_VEHICLE = TOPICS["vehicle"]
+TOPIC_DOOR = TOPICS["door"]
+TOPIC_FLOWS = TOPICS["coolant_cmd"]
+TOPIC_AIRFLOWS = TOPICS["airflow_cmd"]
+TOPIC_STATUS = TOPICS["status"]
 ANALYSED_TOPICS = frozenset({TOPIC_CABIN, TOPIC_COOLANT, TOPIC_BATTERY, TOPIC_VEHICLE, TOPIC_DOOR,
                              TOPIC_FLOWS, TOPIC_AIRFLOWS, TOPIC_STATUS})
 
@@ -39,10 +43,6 @@ SERIES_TOPICS = {
     TOPIC_FLOWS: "flow_command",
     TOPIC_AIRFLOWS: "airflow_command",
 }
-
-
-class BagError(ValueError):
-    """The path is not a readable controller-run bag; the message names path and expectation."""
 
 
 @dataclass(frozen=True)
@@ -71,8 +71,9 @@ class Series:
 EMPTY_SERIES = Series(np.zeros(0), {})
 
 
-class DoorEvent(NamedTuple):
-    """One change of a door: stamp [s], section 1..4, now open?, persons boarding on closing."""
+class DoorChange(NamedTuple):
+    """One change of a door (it opened or closed): stamp [s], section 1..4, now open?,
+    persons boarding (counted on closing)."""
 
     t: float
     section: int
@@ -107,7 +108,7 @@ class RunData:
         cabin, coolant, battery, vehicle: plant state series (fields as in the messages).
         flow_command, airflow_command: controller command series.
         status: ``ControllerStatus`` series per ``layer`` (upper | lower | rule).
-        door_events: every door change, sorted by stamp (from ``/plant/door``, else
+        door_changes: every door change, sorted by stamp (from ``/plant/door``, else
             from the CabinState ``door_open`` flags).
     """
 
@@ -123,7 +124,7 @@ class RunData:
     flow_command: Series = EMPTY_SERIES
     airflow_command: Series = EMPTY_SERIES
     status: dict[str, Series] = field(default_factory=dict)
-    door_events: list[DoorEvent] = field(default_factory=list)
+    door_changes: list[DoorChange] = field(default_factory=list)
 
     @property
     def t(self) -> np.ndarray:
@@ -147,12 +148,12 @@ class RunData:
 
     def door_windows(self) -> list[DoorWindow]:
         """Pair each opening with the next closing of the same section, sorted by opening."""
-        return pair_door_events(self.door_events, float(self.t[-1]) if len(self.t) else 0.0)
+        return pair_door_changes(self.door_changes, float(self.t[-1]) if len(self.t) else 0.0)
 
 
-def pair_door_events(events: list[DoorEvent], t_end: float) -> list[DoorWindow]:
+def pair_door_changes(events: list[DoorChange], t_end: float) -> list[DoorWindow]:
     """Pair open/close changes per section; a door still open at the end closes at ``t_end`` [s]."""
-    pending: dict[int, DoorEvent] = {}
+    pending: dict[int, DoorChange] = {}
     windows: list[DoorWindow] = []
     for ev in sorted(events, key=lambda e: (e.t, e.section, not e.open)):
         if ev.open:
@@ -195,26 +196,6 @@ def build_series(stamps_ns: list[int], rows: list[dict[str, Any]]) -> Series:
     t = np.asarray([stamps_ns[i] for i in keep], dtype=np.int64) / 1e9
     data = {name: np.asarray([np.asarray(rows[i][name]) for i in keep]) for name in rows[0]}
     return Series(t, data)
-
-
-def read_metadata(bag_dir: Path) -> dict[str, Any]:
-    """The ``rosbag2_bagfile_information`` mapping of ``metadata.yaml``.
-
-    Raises:
-        BagError: the directory or its metadata.yaml is missing or malformed.
-    """
-    if not bag_dir.is_dir():
-        raise BagError(f"{bag_dir}: no such directory (expected a rosbag2 bag directory)")
-    meta_path = bag_dir / "metadata.yaml"
-    if not meta_path.is_file():
-        raise BagError(f"{bag_dir}: not a bag (expected metadata.yaml and <name>_0.mcap inside)")
-    try:
-        meta = yaml.safe_load(meta_path.read_text())["rosbag2_bagfile_information"]
-    except (yaml.YAMLError, KeyError, TypeError) as err:
-        raise BagError(f"{meta_path}: not rosbag2 metadata ({type(err).__name__}: {err})") from None
-    if not isinstance(meta, dict):
-        raise BagError(f"{meta_path}: not rosbag2 metadata (expected a mapping)")
-    return meta
 
 
 def _setpoint(custom: dict[str, str], scenario: dict[str, Any] | None) -> float | None:
@@ -268,16 +249,16 @@ def _status_by_layer(stamps: list[int], msgs: list[Any]) -> dict[str, Series]:
     return {layer: build_series(ls, rows) for layer, (ls, rows) in sorted(grouped.items())}
 
 
-def _door_events(stamps: list[int], msgs: list[Any]) -> list[DoorEvent]:
+def _door_changes(stamps: list[int], msgs: list[Any]) -> list[DoorChange]:
     """Distinct door changes sorted by stamp (transient-local QoS may deliver one twice)."""
     events = {
-        DoorEvent(s / 1e9, int(m.section), bool(m.open), int(m.passengers_boarding))
+        DoorChange(s / 1e9, int(m.section), bool(m.open), int(m.passengers_boarding))
         for s, m in zip(stamps, msgs)
     }
     return sorted(events, key=lambda e: (e.t, e.section, not e.open))
 
 
-def door_events_from_flags(t: np.ndarray, door_open: np.ndarray) -> list[DoorEvent]:
+def door_changes_from_flags(t: np.ndarray, door_open: np.ndarray) -> list[DoorChange]:
     """Door changes from per-step open flags (CabinState ``door_open``, shape (N, 4)).
 
     The fallback when a bag has no ``/plant/door`` messages; boarding counts are
@@ -286,7 +267,7 @@ def door_events_from_flags(t: np.ndarray, door_open: np.ndarray) -> list[DoorEve
     flags = np.asarray(door_open, dtype=bool).reshape(len(t), -1)
     before = np.vstack([np.zeros((1, flags.shape[1]), dtype=bool), flags[:-1]])
     rows, cols = np.nonzero(flags != before)
-    events = [DoorEvent(float(t[r]), int(c) + 1, bool(flags[r, c]), 0) for r, c in zip(rows, cols)]
+    events = [DoorChange(float(t[r]), int(c) + 1, bool(flags[r, c]), 0) for r, c in zip(rows, cols)]
     return sorted(events, key=lambda e: (e.t, e.section, not e.open))
 
 
@@ -332,7 +313,7 @@ def load_run(
     if TOPIC_STATUS in topics:
         run.status = _status_by_layer(*topics[TOPIC_STATUS])
     if TOPIC_DOOR in topics:
-        run.door_events = _door_events(*topics[TOPIC_DOOR])
+        run.door_changes = _door_changes(*topics[TOPIC_DOOR])
     elif run.cabin.has("door_open"):
-        run.door_events = door_events_from_flags(run.t, run.cabin["door_open"])
+        run.door_changes = door_changes_from_flags(run.t, run.cabin["door_open"])
     return run

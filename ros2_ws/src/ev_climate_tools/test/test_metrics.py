@@ -23,12 +23,12 @@ from ev_climate_tools.metrics import (
     window_values,
 )
 from ev_climate_tools.trajectory import (
-    DoorEvent,
+    DoorChange,
     DoorWindow,
     RunData,
     Series,
-    door_events_from_flags,
-    pair_door_events,
+    door_changes_from_flags,
+    pair_door_changes,
 )
 
 SETPOINT = 22.0
@@ -40,7 +40,7 @@ def ramp(t: np.ndarray, points: list[tuple[float, float]]) -> np.ndarray:
     return np.interp(t, xs, ys)
 
 
-def make_run(temps: np.ndarray, t: np.ndarray, mean: np.ndarray, events: list[DoorEvent],
+def make_run(temps: np.ndarray, t: np.ndarray, mean: np.ndarray, events: list[DoorChange],
              name: str = "hierarchical", **series: Series) -> RunData:
     """RunData with the given cabin arrays; other series as keyword arguments."""
     cabin = Series(t, {
@@ -49,11 +49,11 @@ def make_run(temps: np.ndarray, t: np.ndarray, mean: np.ndarray, events: list[Do
         "section_airflow_kg_s": np.tile([0.01, 0.01, 0.01, 0.01], (len(t), 1)),
     })
     return RunData(name=name, bag_dir=Path(name), custom_data={}, setpoint_c=SETPOINT,
-                   scenario=None, cabin=cabin, door_events=events, **series)
+                   scenario=None, cabin=cabin, door_changes=events, **series)
 
 
-def door(section: int, t_open: float, t_close: float, boarding: int = 1) -> list[DoorEvent]:
-    return [DoorEvent(t_open, section, True, 0), DoorEvent(t_close, section, False, boarding)]
+def door(section: int, t_open: float, t_close: float, boarding: int = 1) -> list[DoorChange]:
+    return [DoorChange(t_open, section, True, 0), DoorChange(t_close, section, False, boarding)]
 
 
 @pytest.fixture()
@@ -78,7 +78,7 @@ def single_event_run() -> RunData:
 def test_single_event_known_answers(single_event_run: RunData) -> None:
     (m,) = all_door_event_metrics(single_event_run, window_s=300.0, band_c=0.5)
     assert m["door_section"] == 4
-    assert m["section4_drop_c"] == pytest.approx(3.0)
+    assert m["door_section_drop_c"] == pytest.approx(3.0)
     assert m["section_drops_c"] == pytest.approx([0.0, 0.0, 1.0, 3.0])
     assert m["max_section_gap_c"] == pytest.approx(3.2)
     assert m["gap_peak_t_s"] == pytest.approx(150.0)
@@ -92,7 +92,7 @@ def test_single_event_known_answers(single_event_run: RunData) -> None:
 def test_window_limits_the_drop_and_gap(single_event_run: RunData) -> None:
     """With W = 10 s the windows end at 140 s: s4 is then 19.25 and s3 21.2."""
     (m,) = all_door_event_metrics(single_event_run, window_s=10.0)
-    assert m["section4_drop_c"] == pytest.approx(22 - 19.25)
+    assert m["door_section_drop_c"] == pytest.approx(22 - 19.25)
     assert m["max_section_gap_c"] == pytest.approx(22.2 - 19.25)
 
 
@@ -109,7 +109,7 @@ def test_stamps_off_the_event_times_are_interpolated() -> None:
     temps = np.column_stack([np.full_like(t, 22.0)] * 3 + [s4])
     run = make_run(temps, t, temps.mean(axis=1), door(4, 105.0, 125.0))
     (m,) = all_door_event_metrics(run)
-    assert m["section4_drop_c"] == pytest.approx(21.5 - 20.0)
+    assert m["door_section_drop_c"] == pytest.approx(21.5 - 20.0)
 
 
 def test_recovery_never_and_immediate() -> None:
@@ -142,9 +142,9 @@ def test_two_events_have_separate_horizons() -> None:
     run = make_run(temps, t, mean, door(4, 100, 130) + door(2, 600, 620, boarding=2))
     first, second = all_door_event_metrics(run, window_s=300.0)
     assert first["mean_cabin_overshoot_c"] == pytest.approx(0.4)
-    assert first["section4_drop_c"] == pytest.approx(3.0)
+    assert first["door_section_drop_c"] == pytest.approx(3.0)
     assert second["door_section"] == 2 and second["passengers_boarding"] == 2
-    assert second["section4_drop_c"] == pytest.approx(1.0)
+    assert second["door_section_drop_c"] == pytest.approx(1.0)
     assert second["max_section_gap_c"] == pytest.approx(1.0)
     assert second["mean_cabin_overshoot_c"] == pytest.approx(0.8)
     # s2 >= 21.5 from 640 s (21 + 0.025*20); 639 s is 21.475 -> 640 - 620 = 20 s
@@ -152,8 +152,8 @@ def test_two_events_have_separate_horizons() -> None:
 
 
 def test_door_pairing_handles_duplicates_and_unclosed() -> None:
-    events = door(4, 10.0, 20.0) + [DoorEvent(10.0, 4, True, 0), DoorEvent(50.0, 3, True, 0)]
-    windows = pair_door_events(events, t_end=90.0)
+    events = door(4, 10.0, 20.0) + [DoorChange(10.0, 4, True, 0), DoorChange(50.0, 3, True, 0)]
+    windows = pair_door_changes(events, t_end=90.0)
     assert windows == [DoorWindow(4, 10.0, 20.0, 1, True), DoorWindow(3, 50.0, 90.0, 0, False)]
 
 
@@ -162,8 +162,8 @@ def test_door_events_from_cabin_flags() -> None:
     flags = np.zeros((5, 4), dtype=bool)
     flags[1:3, 3] = True  # door 4 open at 1 s, closed at 3 s
     flags[0:, 0] = True  # door 1 open from the start, never closed
-    assert door_events_from_flags(t, flags) == [
-        DoorEvent(0.0, 1, True, 0), DoorEvent(1.0, 4, True, 0), DoorEvent(3.0, 4, False, 0)]
+    assert door_changes_from_flags(t, flags) == [
+        DoorChange(0.0, 1, True, 0), DoorChange(1.0, 4, True, 0), DoorChange(3.0, 4, False, 0)]
 
 
 def test_window_values_include_interpolated_ends() -> None:
@@ -205,15 +205,15 @@ def test_reduction_math_and_guards() -> None:
     value, reason = reduction_pct(None, 1.0)
     assert value is None and "missing" in reason
     controllers = {
-        "hierarchical": {"section4_drop_c": 1.0, "max_section_gap_c": 0.5, "mean_cabin_overshoot_c": 0.1},
-        "rule_based": {"section4_drop_c": 4.0, "max_section_gap_c": 2.0, "mean_cabin_overshoot_c": 0.0},
+        "hierarchical": {"door_section_drop_c": 1.0, "max_section_gap_c": 0.5, "mean_cabin_overshoot_c": 0.1},
+        "rule_based": {"door_section_drop_c": 4.0, "max_section_gap_c": 2.0, "mean_cabin_overshoot_c": 0.0},
     }
     red = reductions(controllers)
-    assert red["section4_drop"] == {"vs_rule_based": 75.0}
+    assert red["door_section_drop"] == {"vs_rule_based": 75.0}
     assert red["max_section_gap"] == {"vs_rule_based": 75.0}
     assert red["mean_cabin_overshoot"]["vs_rule_based"] is None
     assert "vs_rule_based_reason" in red["mean_cabin_overshoot"]
-    assert reductions({"rule_based": controllers["rule_based"]})["section4_drop"] == {}
+    assert reductions({"rule_based": controllers["rule_based"]})["door_section_drop"] == {}
 
 
 def _three_runs(single_event_run: RunData) -> dict[str, RunData]:
@@ -223,7 +223,7 @@ def _three_runs(single_event_run: RunData) -> dict[str, RunData]:
         temps = single_event_run.section_temps.copy()
         temps[:, 3] -= extra * (single_event_run.t > 100)
         runs[name] = make_run(temps, single_event_run.t, single_event_run.mean_cabin,
-                              single_event_run.door_events, name=name)
+                              single_event_run.door_changes, name=name)
     return runs
 
 
@@ -233,9 +233,9 @@ def test_build_metrics_layout_and_values(single_event_run: RunData) -> None:
     assert set(m) == {"scenario", "definitions", "controllers", "door_events", "reductions_pct", "paper_pct"}
     assert m["paper_pct"] == PAPER_PCT
     assert list(m["controllers"]) == ["hierarchical", "single_layer", "rule_based"]
-    assert m["controllers"]["single_layer"]["section4_drop_c"] == pytest.approx(4.0)
+    assert m["controllers"]["single_layer"]["door_section_drop_c"] == pytest.approx(4.0)
     assert m["controllers"]["rule_based"]["bag"] == "rule_based"
-    assert m["reductions_pct"]["section4_drop"] == {"vs_single_layer": 25.0, "vs_rule_based": 40.0}
+    assert m["reductions_pct"]["door_section_drop"] == {"vs_single_layer": 25.0, "vs_rule_based": 40.0}
     # gaps 3.2 vs 4.2 / 5.2 K
     assert m["reductions_pct"]["max_section_gap"]["vs_single_layer"] == pytest.approx(100 / 4.2, rel=1e-5)
     assert m["door_events"][0]["event"] == 1
@@ -250,15 +250,15 @@ def test_build_metrics_subset_and_unknown(single_event_run: RunData) -> None:
     assert all(set(v) == {"vs_rule_based"} for v in m["reductions_pct"].values())
     assert m["scenario"] == {}
     only = build_metrics({"rule_based": runs["rule_based"]}, None, {})
-    assert only["reductions_pct"] == {"section4_drop": {}, "max_section_gap": {}, "mean_cabin_overshoot": {}}
+    assert only["reductions_pct"] == {"door_section_drop": {}, "max_section_gap": {}, "mean_cabin_overshoot": {}}
     with pytest.raises(ValueError, match="unknown controller"):
         build_metrics({"foo": single_event_run}, None, {})
 
 
 def test_no_door_event_gives_nulls(single_event_run: RunData) -> None:
-    single_event_run.door_events = []
+    single_event_run.door_changes = []
     m = build_metrics({"hierarchical": single_event_run}, None, {})
-    assert m["controllers"]["hierarchical"]["section4_drop_c"] is None
+    assert m["controllers"]["hierarchical"]["door_section_drop_c"] is None
     assert m["controllers"]["hierarchical"]["door_event_count"] == 0
     assert m["door_events"] == []
 
@@ -276,5 +276,5 @@ def test_door_event_metrics_without_setpoint(single_event_run: RunData) -> None:
     single_event_run.setpoint_c = None
     w = single_event_run.door_windows()[0]
     m = door_event_metrics(single_event_run, w, horizon_end=1000.0)
-    assert m["section4_drop_c"] == pytest.approx(3.0)
+    assert m["door_section_drop_c"] == pytest.approx(3.0)
     assert m["mean_cabin_overshoot_c"] is None and m["recovery_time_s"] is None

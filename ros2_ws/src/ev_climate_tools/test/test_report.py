@@ -18,6 +18,7 @@ from rosbags.typesys.store import Typestore
 
 from ev_climate_tools import report
 from ev_climate_tools.metrics import build_metrics, metrics_json
+from ev_climate_tools.readme_tables import readme_tables
 from ev_climate_tools.report import load_runs, main, relative_bag_paths, write_report
 from ev_climate_tools.trajectory import load_run
 
@@ -156,7 +157,7 @@ def test_bag_layout_and_load_run(bags: Path) -> None:
     assert run.section_temps.shape == (600, 4)
     assert run.t[0] == 1.0 and run.t[-1] == 600.0
     assert run.section_temps[49].tolist() == [21.0] * 4  # stamp 50 s: the re-sent state
-    assert [(e.t, e.section, e.open) for e in run.door_events] == [(100.0, 4, True), (130.0, 4, False)]
+    assert [(e.t, e.section, e.open) for e in run.door_changes] == [(100.0, 4, True), (130.0, 4, False)]
     assert set(run.status) == {"upper", "lower"}
     assert run.status["lower"]["active"].sum() == 131
     assert run.coolant["cabin_flow_kg_s"].shape == (600,)
@@ -164,13 +165,14 @@ def test_bag_layout_and_load_run(bags: Path) -> None:
     assert run.vehicle["hvac_energy_j"][-1] == pytest.approx(1200.0 * 599)
 
 
+@pytest.mark.slow  # renders every figure
 def test_end_to_end_cli(bags: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main([str(bags / n) for n in PROFILES]) == 0
     m = json.loads((bags / "metrics.json").read_text())
     ctrl = m["controllers"]
     assert ctrl["hierarchical"]["bag"] == "hierarchical"
-    assert ctrl["hierarchical"]["section4_drop_c"] == pytest.approx(1.0)
-    assert ctrl["single_layer"]["section4_drop_c"] == pytest.approx(2.0)
+    assert ctrl["hierarchical"]["door_section_drop_c"] == pytest.approx(1.0)
+    assert ctrl["single_layer"]["door_section_drop_c"] == pytest.approx(2.0)
     assert ctrl["hierarchical"]["mean_cabin_overshoot_c"] == pytest.approx(0.1)
     assert ctrl["hierarchical"]["max_section_gap_c"] == pytest.approx(1.0)
     assert ctrl["hierarchical"]["recovery_time_s"] == pytest.approx(50.0)  # s4 = 21.5 at 180 s: band inclusive
@@ -178,17 +180,19 @@ def test_end_to_end_cli(bags: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert ctrl["hierarchical"]["hvac_energy_kwh"] == pytest.approx(1200 * 599 / 3.6e6, rel=1e-5)
     assert ctrl["rule_based"]["soc_used"] == pytest.approx(0.0599)
     red = m["reductions_pct"]
-    assert red["section4_drop"] == {"vs_single_layer": 50.0, "vs_rule_based": -100.0}
+    assert red["door_section_drop"] == {"vs_single_layer": 50.0, "vs_rule_based": -100.0}
     assert red["mean_cabin_overshoot"]["vs_rule_based"] == pytest.approx(90.0)
     assert m["scenario"]["name"] == "synthetic"
     text = (bags / "report.md").read_text()
-    assert "**section4_drop vs single_layer**: direction reproduced" in text
-    assert "**section4_drop vs rule_based**: NOT reproduced" in text
+    assert "**door_section_drop vs single_layer**: direction reproduced" in text
+    assert "**door_section_drop vs rule_based**: NOT reproduced" in text
     assert "section_airflows.png" in text and "37 % of the inflow air" in text  # 55 % for 130 s, 25 % for 200 s
     for png in ("fig6_section_temperatures.png", "fig6_section_temperatures_zoom.png",
                 "fig7_section_gap.png", "fig8_mean_cabin.png", "coolant_split.png", "section_airflows.png"):
         assert (bags / "figures" / png).stat().st_size > 1000
         assert f"figures/{png}" in text
+    assert (bags / "readme_tables.md").read_text() == readme_tables(m, 300.0, 0.5)
+    assert "| door-section drop [K] | 1 | 2 | 0.5 |" in (bags / "readme_tables.md").read_text()
     assert not list(bags.glob(".report-staging-*"))
     assert "wrote" in capsys.readouterr().out
 
@@ -211,7 +215,7 @@ def test_failure_leaves_nothing_half_written(bags: Path, tmp_path: Path,
         raise RuntimeError("plotting failed")
 
     monkeypatch.setattr(report, "write_figures", broken)
-    with pytest.raises(RuntimeError):
+    with pytest.raises(RuntimeError, match="plotting failed"):
         write_report(tmp_path, runs, metrics)
     assert list(tmp_path.iterdir()) == []
 
@@ -234,6 +238,7 @@ def test_bad_input_exits_2_with_one_line(case: str, tmp_path: Path, typestore: T
     assert len(err.splitlines()) == 1 and str(path) in err and expected in err
 
 
+@pytest.mark.slow  # renders every figure
 def test_explicit_setpoint_and_dir_name_fallback(tmp_path: Path, typestore: Typestore) -> None:
     bag = tmp_path / "single_layer"
     write_bag(typestore, bag, "single_layer", {})
@@ -242,7 +247,7 @@ def test_explicit_setpoint_and_dir_name_fallback(tmp_path: Path, typestore: Type
     assert list(m["controllers"]) == ["single_layer"]
     assert m["controllers"]["single_layer"]["setpoint_c"] == 22.0
     assert "W = 120 s" in m["definitions"]["recovery_window"]
-    assert m["reductions_pct"]["section4_drop"] == {}
+    assert m["reductions_pct"]["door_section_drop"] == {}
 
 
 def test_module_cli_prints_no_traceback(tmp_path: Path) -> None:

@@ -1,5 +1,5 @@
 # Default scenario: the paper's case study (section IV) - a taxi in winter city traffic.
-# ev_climate_plant.config.Scenario; units: degC, s, kg/s, W/m^2.
+# ev_climate_plant.scenario.Scenario; units: degC, s, kg/s, W/m^2.
 name: case_study_minus7c_udds_door4
 
 # Ambient and cold start: the paper's validation and case study run at -7 degC.

@@ -1,4 +1,4 @@
-# Default vehicle: Hyundai Kona Electric 64 kWh (ev_climate_plant.config.VehicleParams).
+# Default vehicle: Hyundai Kona Electric 64 kWh (ev_climate_plant.vehicle_params.VehicleParams).
 # Units and sources per key; 'assumption' marks values without a published figure.
 # Sources are collected in /work/shared/reference/model_parameters.md and the paper.
 

@@ -1,0 +1,23 @@
+"""What the bag command lines (recorder, replay, recover_bag) share: ROS arguments, exit 2."""
+
+from __future__ import annotations
+
+import sys
+from typing import Sequence
+
+#: Exit status of a refused argument or input (nothing was started or written).
+EXIT_USAGE = 2
+
+
+def command_line(prog: str, argv: Sequence[str] | None) -> tuple[list[str], list[str]]:
+    """(``prog`` + arguments for ``rclpy.init``, the arguments without the ROS ones)."""
+    from rclpy.utilities import remove_ros_args
+
+    full = [prog] + list(sys.argv[1:] if argv is None else argv)
+    return full, remove_ros_args(full)[1:]
+
+
+def refuse(prog: str, message: object) -> int:
+    """Print ``prog: error: message`` (one line) to stderr; returns the exit status 2."""
+    print(f'{prog}: error: {message}', file=sys.stderr)
+    return EXIT_USAGE

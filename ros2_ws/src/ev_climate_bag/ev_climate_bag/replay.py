@@ -1,0 +1,225 @@
+"""Player node: republish a recorded bag (raw CDR) with its recorded types and QoS.
+
+Messages are published in log-time order, paced by their log times scaled by
+``rate`` (or as fast as possible), and ``/clock`` (rosgraph_msgs/Clock) carries each
+message's log time just before the message is published, so nodes running with
+``use_sim_time`` follow the bag's time.  A recorded ``/clock`` topic is not
+republished while the player publishes its own clock (the two would interleave).
+
+CLI::
+
+    python -m ev_climate_bag.replay BAG [--rate R | --as-fast-as-possible]
+        [--topics T [T ...]] [--no-clock] [--wait-for-subscribers S]
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import rclpy
+from rclpy.context import Context
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.publisher import Publisher
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from builtin_interfaces.msg import Time
+from rosgraph_msgs.msg import Clock
+
+from .cli import command_line, refuse
+from .qos import adapt_to_offers
+from .recorder_node import message_class
+from .reader import bag_topics, read_bag
+from .records import BagError, TopicInfo
+
+CLOCK_TOPIC = '/clock'
+DEFAULT_QOS_DEPTH = 1000
+
+
+def publisher_qos(info: TopicInfo, depth: int) -> QoSProfile:
+    """Replay QoS from the recorded offers (reliable/transient_local only if all offered)."""
+    if not info.qos_profiles:
+        return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
+    return adapt_to_offers(info.qos_profiles, depth)
+
+
+def select_topics(available: dict[str, TopicInfo], wanted: Iterable[str] | None,
+                  publish_clock: bool) -> dict[str, TopicInfo]:
+    """Topics to replay; raises BagError naming a requested topic the bag lacks."""
+    chosen = dict(available)
+    if wanted is not None:
+        wanted = list(wanted)
+        missing = [t for t in wanted if t not in available]
+        if missing:
+            raise BagError(f'topic {missing[0]!r} is not in the bag; expected one of '
+                           f'{sorted(available)}')
+        chosen = {t: available[t] for t in wanted}
+    if publish_clock:
+        chosen.pop(CLOCK_TOPIC, None)
+    return chosen
+
+
+def clock_message(time_ns: int) -> Clock:
+    """rosgraph_msgs/Clock for ``time_ns``."""
+    sec, nanosec = divmod(int(time_ns), 10**9)
+    return Clock(clock=Time(sec=sec, nanosec=nanosec))
+
+
+class Player(Node):
+    """Node replaying ``bag`` (directory or .mcap); call :meth:`play` to run it.
+
+    ``topics`` limits the replay (e.g. only plant topics into a controller under
+    test).  ``rate`` scales the timing (2.0 = twice as fast); ``as_fast_as_possible``
+    drops the pacing.  Publishers exist from construction on, so a caller can wait
+    for subscribers (:meth:`wait_for_subscribers`) before playing.
+    """
+
+    def __init__(self, bag: str | Path, *,
+                 topics: Iterable[str] | None = None,
+                 rate: float = 1.0,
+                 as_fast_as_possible: bool = False,
+                 publish_clock: bool = True,
+                 qos_depth: int = DEFAULT_QOS_DEPTH,
+                 node_name: str = 'ev_climate_player',
+                 context: Context | None = None) -> None:
+        if not rate > 0:
+            raise BagError(f'rate {rate} must be > 0')
+        self.bag = Path(bag)
+        infos = select_topics(bag_topics(self.bag), topics, publish_clock)
+        super().__init__(node_name, context=context)
+        self._rate_scale = float(rate)
+        self._fast = as_fast_as_possible
+        self._stop_event = threading.Event()
+        self._replay_pubs: dict[str, Publisher] = {
+            name: self.create_publisher(message_class(info.type), name,
+                                        publisher_qos(info, qos_depth))
+            for name, info in infos.items()}
+        self._clock_pub = self.create_publisher(
+            Clock, CLOCK_TOPIC, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        ) if publish_clock else None
+        self._replay_counts = {name: 0 for name in self._replay_pubs}
+        self.clock_count = 0
+
+    @property
+    def topics(self) -> list[str]:
+        """Topics this player republishes."""
+        return list(self._replay_pubs)
+
+    def counts(self) -> dict[str, int]:
+        """Messages published so far, per topic."""
+        return dict(self._replay_counts)
+
+    def wait_for_subscribers(self, timeout_s: float, min_count: int = 1) -> bool:
+        """Wait until every publisher has ``min_count`` matched subscriptions (or timeout)."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline and not self._stop_event.is_set():
+            if all(p.get_subscription_count() >= min_count for p in self._replay_pubs.values()):
+                return True
+            time.sleep(0.02)
+        return all(p.get_subscription_count() >= min_count for p in self._replay_pubs.values())
+
+    def stop(self) -> None:
+        """Ask a running :meth:`play` to return after the current message."""
+        self._stop_event.set()
+
+    def _wait_until(self, target_ns: int) -> None:
+        delay = (target_ns - time.monotonic_ns()) / 1e9
+        if delay > 0:
+            self._stop_event.wait(delay)
+
+    def play(self, ack_timeout_s: float = 2.0) -> int:
+        """Publish the bag once; returns the number of messages published."""
+        start_wall = first_log = None
+        last_clock = None
+        published = 0
+        for msg in read_bag(self.bag, topics=self.topics):
+            if self._stop_event.is_set():
+                break
+            if first_log is None:
+                start_wall, first_log = time.monotonic_ns(), msg.log_time
+            elif not self._fast:
+                self._wait_until(start_wall + int((msg.log_time - first_log) / self._rate_scale))
+            if self._clock_pub is not None and msg.log_time != last_clock:
+                self._clock_pub.publish(clock_message(msg.log_time))
+                self.clock_count += 1
+                last_clock = msg.log_time
+            self._replay_pubs[msg.topic].publish(msg.data)
+            self._replay_counts[msg.topic] += 1
+            published += 1
+        self._wait_for_acks(ack_timeout_s)
+        return published
+
+    def _wait_for_acks(self, timeout_s: float) -> None:
+        """Let reliable readers acknowledge the tail before the caller tears down."""
+        for pub in self._replay_pubs.values():
+            pub.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
+
+
+def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog='python -m ev_climate_bag.replay',
+        description='Replay a rosbag2-layout MCAP bag (raw CDR), publishing /clock.')
+    parser.add_argument('bag', help='bag directory or .mcap file')
+    timing = parser.add_mutually_exclusive_group()
+    timing.add_argument('--rate', type=float, default=1.0,
+                        help='timing scale factor, 2 = twice as fast (default 1)')
+    timing.add_argument('--as-fast-as-possible', action='store_true',
+                        help='publish without pacing')
+    parser.add_argument('--topics', nargs='+', metavar='T', help='replay only these topics')
+    parser.add_argument('--no-clock', action='store_true', help='do not publish /clock')
+    parser.add_argument('--wait-for-subscribers', type=float, default=1.0, metavar='S',
+                        help='wait up to S seconds for subscribers first (default 1)')
+    parser.add_argument('--qos-depth', type=int, default=DEFAULT_QOS_DEPTH,
+                        help='publisher history depth (default %(default)s)')
+    return parser.parse_args(argv)
+
+
+def _check_args(args: argparse.Namespace) -> str | None:
+    if not args.rate > 0:
+        return f'--rate {args.rate} must be > 0'
+    if args.wait_for_subscribers < 0:
+        return f'--wait-for-subscribers {args.wait_for_subscribers} must be >= 0'
+    if args.qos_depth < 1:
+        return f'--qos-depth {args.qos_depth} must be >= 1'
+    if not Path(args.bag).exists():
+        return f'bag {args.bag!r} does not exist; expected a bag directory or .mcap file'
+    return None
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: replay once and exit (0), or exit 2 on a bad argument or bag."""
+    full, own = command_line('replay', argv)
+    args = parse_args(own)
+    error = _check_args(args)
+    if error is not None:
+        return refuse('replay', error)
+    context = Context()
+    rclpy.init(args=full, context=context, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        player = Player(args.bag, topics=args.topics, rate=args.rate,
+                        as_fast_as_possible=args.as_fast_as_possible,
+                        publish_clock=not args.no_clock, qos_depth=args.qos_depth,
+                        context=context)
+    except (BagError, ImportError, ValueError) as err:
+        context.try_shutdown()
+        return refuse('replay', err)
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: player.stop())
+    try:
+        player.wait_for_subscribers(args.wait_for_subscribers)
+        count = player.play()
+    finally:
+        player.destroy_node()
+        context.try_shutdown()
+    print(f'replayed {count} messages from {args.bag}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,18 @@
+"""OCP machinery of both NMPC layers: spec, real-time iteration + HPIPM, plain IPOPT, codegen.
+
+* :mod:`.spec`: ``OcpSpec`` (the problem), ``SolverOptions``, ``SolveResult`` and its statuses;
+* :mod:`.rti`: the fast path, real-time Gauss-Newton iterations with HPIPM;
+* :mod:`.plain`: the natural formulation with default IPOPT (bench, cross-checks);
+* :mod:`.codegen`: compiled, cached C versions of the QP-data function.
+"""
+from __future__ import annotations
+
+from .plain import PlainOcp
+from .rti import MultipleShootingOcp
+from .spec import OcpSpec, SolverOptions
+
+
+def make_ocp(spec: OcpSpec, options: SolverOptions | None = None) -> PlainOcp | MultipleShootingOcp:
+    """The OCP of ``spec``: :class:`PlainOcp` if ``options.plain``, else the fast path."""
+    options = options or SolverOptions()
+    return PlainOcp(spec, options) if options.plain else MultipleShootingOcp(spec, options)

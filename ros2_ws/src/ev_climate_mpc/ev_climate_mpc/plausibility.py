@@ -1,0 +1,65 @@
+"""Which inputs the controllers reject before they reach a solver (no ROS imports).
+
+``implausible(msg)`` checks one state message (any rosidl message: its fields are read through
+``get_fields_and_field_types``): every float must be finite and inside the physically
+possible range of its field. ``finite_observation(obs)`` is the core layers' own check.
+"""
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+from ev_climate_plant.observation import Observation
+
+# Physically possible values of the state fields, by exact field name or name suffix; anything
+# outside is a sensor or transport fault, not a plant state. Wide on purpose: only nonsense
+# (a 500 degC section, SOC 1.7, a negative flow) is rejected, never a cold or hot cabin.
+PLAUSIBLE_RANGES: dict[str, tuple[float, float]] = {
+    "_c": (-60.0, 120.0),               # every temperature [degC]
+    "soc": (0.0, 1.0),                  # state of charge [-]
+    "_kg_s": (0.0, math.inf),           # every mass flow [kg/s]
+    "speed_m_s": (0.0, 100.0),          # vehicle speed [m/s]
+    "door_heat_loss_w": (0.0, math.inf),  # door exchange losses [W]
+    "distance_m": (0.0, math.inf),      # distance driven [m]
+}
+
+
+@functools.lru_cache(maxsize=None)
+def _range_for(field: str) -> tuple[float, float]:
+    """The plausible range of a state field; (-inf, inf) when only finiteness is required."""
+    if field in PLAUSIBLE_RANGES:
+        return PLAUSIBLE_RANGES[field]
+    return next((r for suffix, r in PLAUSIBLE_RANGES.items() if suffix.startswith("_") and field.endswith(suffix)),
+                (-math.inf, math.inf))
+
+
+def implausible(msg) -> str | None:
+    """Why a state message cannot be a plant state (non-finite or out-of-range field), or None.
+
+    Plain Python on purpose: it runs on every message, and numpy's per-call overhead on a few
+    scalars was a large share of a controller step.
+    """
+    for field in msg.get_fields_and_field_types():
+        value = getattr(msg, field)
+        if isinstance(value, float):
+            values = (value,)
+        elif isinstance(value, (list, tuple, np.ndarray)) and len(value) and isinstance(value[0], (float, np.floating)):
+            values = tuple(float(v) for v in value)
+        else:
+            continue
+        low, high = _range_for(field)
+        for v in values:
+            if not math.isfinite(v):
+                return f"{field} = {list(values)} is not finite"
+            if not low <= v <= high:
+                return f"{field} = {list(values)} is outside {low:g}..{high:g}"
+    return None
+
+
+def finite_observation(obs: Observation) -> bool:
+    """Whether every numeric field of the observation is finite."""
+    vals = [obs.t_s, obs.ambient_c, obs.speed_m_s, obs.traction_power_w]
+    return (bool(np.all(np.isfinite(vals))) and bool(np.all(np.isfinite(obs.x)))
+            and bool(np.all(np.isfinite(obs.u_applied))))

@@ -1,0 +1,103 @@
+"""Controllers selectable by name, and their layers (no ROS imports).
+
+``CONTROLLER_LAYERS`` is the one list of controller names and of the layers (one ROS node
+each, as on the paper's Fig. 5) they consist of. ``make_layer(name, layer, vehicle, scenario,
+**overrides)`` builds one layer, ``step(obs) -> (command, LayerStatus)``: ``upper`` ->
+[m_b, m_c], ``lower`` -> [m_a1..m_a4], ``rule`` -> all six inputs [kg/s].
+``make_controller`` combines the layers for the pure closed loop: ``Controller.step(obs) ->
+(u6, [LayerStatus, ...])``. Fallback on a failed solve: :mod:`ev_climate_mpc.fallback`.
+An Observation with non-finite values is rejected: the last command is kept.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any, Optional, Union
+
+import numpy as np
+
+from ev_climate_plant.observation import Observation
+from ev_climate_ros.status import LayerStatus
+
+from .lower_layer import Activation, FixedSplit, LowerLayer
+from .lower_ocp import LowerParams
+from .ocp.spec import SolverOptions
+from .parameters import Parameters
+from .rule_based import RuleBased, RuleParams
+from .upper_layer import UpperLayer
+from .upper_ocp import UpperParams
+
+#: Controller name -> its layers (one ROS node each).
+CONTROLLER_LAYERS: dict[str, tuple[str, ...]] = {
+    "hierarchical": ("upper", "lower"),
+    "single_layer": ("upper", "lower"),   # its lower layer is the fixed nominal split
+    "rule_based": ("rule",),
+}
+#: Every layer name.
+LAYERS: tuple[str, ...] = ("upper", "lower", "rule")
+_OVERRIDES = {"upper", "lower", "rule", "activation", "solver", "upper_solver", "lower_solver"}
+
+Layer = Union[UpperLayer, LowerLayer, FixedSplit, RuleBased]
+
+
+class Controller:
+    """A named controller: ``step(obs) -> (u6, statuses)`` for the pure closed loop."""
+
+    def __init__(self, name: str, upper: Optional[UpperLayer] = None,
+                 lower: Optional[LowerLayer | FixedSplit] = None, rule: Optional[RuleBased] = None) -> None:
+        self.name, self.upper, self.lower, self.rule = name, upper, lower, rule
+
+    def step(self, obs: Observation) -> tuple[np.ndarray, list[LayerStatus]]:
+        """Full input [m_b, m_c, m_a1..m_a4] [kg/s] and one status per layer."""
+        if self.rule is not None:
+            u, st = self.rule.step(obs)
+            return u, [st]
+        coolant, st_up = self.upper.step(obs)
+        air, st_lo = self.lower.step(obs)
+        return np.concatenate([coolant, air]), [st_up, st_lo]
+
+
+def make_layer(name: str, layer: str, vehicle: Any, scenario: Any, **overrides: Any) -> Layer:
+    """Build one layer of controller ``name``; overrides as for :func:`make_controller`."""
+    if name not in CONTROLLER_LAYERS:
+        raise ValueError(f"unknown controller '{name}' (expected one of {tuple(CONTROLLER_LAYERS)})")
+    if layer not in CONTROLLER_LAYERS[name]:
+        raise ValueError(f"controller '{name}' has no layer '{layer}' (expected one of {CONTROLLER_LAYERS[name]})")
+    unknown = set(overrides) - _OVERRIDES
+    if unknown:
+        raise ValueError(f"unknown overrides {sorted(unknown)}")
+    rule = _params(RuleParams, overrides.get("rule"))
+    solver = _params(SolverOptions, overrides.get("solver"))
+    if layer == "rule":
+        return RuleBased(vehicle, scenario, rule)
+    if layer == "upper":
+        return UpperLayer(vehicle, scenario, _params(UpperParams, overrides.get("upper")),
+                          _params(solver, overrides.get("upper_solver")), rule, controller=name)
+    if name == "single_layer":
+        return FixedSplit(scenario, name)
+    return LowerLayer(vehicle, scenario, _params(LowerParams, overrides.get("lower")),
+                      _params(solver, overrides.get("lower_solver")),
+                      _params(Activation, overrides.get("activation")), controller=name)
+
+
+def make_controller(name: str, vehicle: Any, scenario: Any, **overrides: Any) -> Controller:
+    """Build a controller by name, all its layers in one object (the pure closed loop).
+
+    Overrides (all optional): ``upper`` (UpperParams or dict of its fields), ``lower``
+    (LowerParams or dict), ``rule`` (RuleParams or dict), ``activation`` (Activation or
+    dict), ``solver`` (SolverOptions or dict, both MPC layers), ``upper_solver`` /
+    ``lower_solver`` (per layer, take precedence).
+    """
+    if name not in CONTROLLER_LAYERS:
+        raise ValueError(f"unknown controller '{name}' (expected one of {tuple(CONTROLLER_LAYERS)})")
+    layers = {layer: make_layer(name, layer, vehicle, scenario, **overrides) for layer in CONTROLLER_LAYERS[name]}
+    return Controller(name, upper=layers.get("upper"), lower=layers.get("lower"), rule=layers.get("rule"))
+
+
+def _params(base: Any, value: Any) -> Any:
+    """A parameter dataclass from a class or instance ``base`` updated by ``value``."""
+    default = base() if isinstance(base, type) else base
+    if value is None:
+        return default
+    if isinstance(value, dict):
+        return default.updated(value) if isinstance(default, Parameters) else replace(default, **value)
+    return value

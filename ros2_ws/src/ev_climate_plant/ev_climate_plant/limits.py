@@ -1,0 +1,104 @@
+"""Actuator limits and fixed loads shared by the plant simulator, both MPCs and the rule baseline.
+
+One place for: the nominal air distribution (blower flow x nominal split), the physical
+coolant and airflow bounds, the MPC's per-section airflow bounds, the projection of an input
+onto its bounds (and a fixed sum), rate limiting, the plant's input clamp, and the solar load
+on the cabin. Pure numpy, no ROS, no CasADi. Flows in kg/s, powers in W.
+"""
+from __future__ import annotations
+
+from typing import Any, Optional
+
+import numpy as np
+
+from .layouts import INPUT, N_SECTIONS
+
+__all__ = [
+    "nominal_airflow", "coolant_bounds", "section_airflow_bounds", "airflow_share_bounds",
+    "project_inputs", "rate_limited", "clamp_input", "solar_heat_w",
+]
+
+
+def nominal_airflow(scenario: Any) -> np.ndarray:
+    """Section airflows m_a1..m_a4 of the fixed nominal distribution [kg/s]."""
+    return float(scenario.blower_flow_kg_s) * np.asarray(scenario.nominal_split, float)
+
+
+def coolant_bounds(vehicle: Any) -> tuple[np.ndarray, np.ndarray, float]:
+    """Branch bounds [m_b, m_c] and the pump limit on m_b + m_c [kg/s] (VehicleParams)."""
+    lb = np.zeros(2)
+    ub = np.full(2, float(vehicle.branch_flow_max_kg_s))
+    return lb, ub, float(vehicle.pump_flow_max_kg_s)
+
+
+def section_airflow_bounds(vehicle: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Physical per-section airflow bounds [0, section maximum] [kg/s]."""
+    return np.zeros(N_SECTIONS), np.full(N_SECTIONS, float(vehicle.section_air_flow_max_kg_s))
+
+
+def airflow_share_bounds(vehicle: Any, scenario: Any, share_min: float,
+                         share_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per-section bounds as shares [-] of the blower flow, capped by the plant maximum [kg/s]."""
+    total = float(scenario.blower_flow_kg_s)
+    cap = float(vehicle.section_air_flow_max_kg_s)
+    lb = np.full(N_SECTIONS, min(share_min * total, cap))
+    ub = np.full(N_SECTIONS, min(share_max * total, cap))
+    return lb, ub
+
+
+def project_inputs(u: np.ndarray, lb: np.ndarray, ub: np.ndarray,
+                   total: Optional[float] = None) -> np.ndarray:
+    """Clip ``u`` into [lb, ub]; with ``total``, shift uniformly so that sum(u) == total.
+
+    The shift is found by bisection on the monotone map lambda -> sum(clip(u + lambda)).
+    Used as a last safety net before a command leaves a controller, so numeric round-off or
+    a fallback never sends an out-of-bounds input. Units: those of ``u``.
+    """
+    u = np.asarray(u, float)
+    if total is None:
+        return np.clip(u, lb, ub)
+    total = float(np.clip(total, np.sum(lb), np.sum(ub)))
+    lo, hi = float(np.min(lb - u)), float(np.max(ub - u))
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if np.sum(np.clip(u + mid, lb, ub)) < total:
+            lo = mid
+        else:
+            hi = mid
+    return np.clip(u + 0.5 * (lo + hi), lb, ub)
+
+
+def rate_limited(target: np.ndarray, previous: np.ndarray, max_step: np.ndarray,
+                 lb: np.ndarray, ub: np.ndarray, total: Optional[float] = None) -> np.ndarray:
+    """Move from ``previous`` towards ``target`` by at most ``max_step`` per component,
+    inside [lb, ub] and, with ``total``, keeping the sum equal to ``total`` [kg/s]."""
+    lo = np.maximum(lb, previous - max_step)
+    hi = np.minimum(ub, previous + max_step)
+    if np.any(lo > hi) or (total is not None and not lo.sum() <= total <= hi.sum()):
+        lo, hi = lb, ub  # rate limit cannot be met (previous input off bounds): bounds only
+    return project_inputs(target, lo, hi, total)
+
+
+def clamp_input(u: np.ndarray, vehicle: Any, scenario: Any) -> np.ndarray:
+    """The plant's physical limits on a finite input in INPUT order [kg/s].
+
+    Branches in [0, branch max] and m_b + m_c <= pump max (scaled down together); air per
+    section in [0, section max] and total air <= the scenario's blower flow (scaled down).
+    """
+    c = np.array(u, dtype=float)
+    coolant, air = INPUT.slice("coolant"), INPUT.slice("airflow")
+    c[coolant] = np.clip(c[coolant], 0.0, vehicle.branch_flow_max_kg_s)
+    total = c[coolant].sum()
+    if total > vehicle.pump_flow_max_kg_s:
+        c[coolant] *= vehicle.pump_flow_max_kg_s / total
+    c[air] = np.clip(c[air], 0.0, vehicle.section_air_flow_max_kg_s)
+    air_total = c[air].sum()
+    if air_total > scenario.blower_flow_kg_s * (1 + 1e-9):
+        c[air] *= scenario.blower_flow_kg_s / air_total
+    return c
+
+
+def solar_heat_w(vehicle: Any, scenario: Any) -> float:
+    """Solar load through the glazing absorbed by the cabin [W]."""
+    return (scenario.solar_flux_w_m2 * vehicle.window_area_m2
+            * vehicle.window_transmissivity)

@@ -1,0 +1,233 @@
+"""The three models assembled from the component functions, and the state projections between them.
+
+``PlantModel`` (full plant, the simulator's model), ``LumpedModel`` (upper-layer predictor, the
+paper's X_H) and ``SectionModel`` (lower-layer predictor, X_L and f_open) share every equation
+through ``cabin_rhs`` and ``_coolant_loop_and_battery``. All vectors are addressed through the
+layouts of ``ev_climate_plant.layouts``.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from ..layouts import (
+    DISTURBANCE, ENERGY, INPUT, LUMPED_DISTURBANCE, LUMPED_INPUT, LUMPED_STATE, N_SECTIONS, OUTPUT,
+    SECTION_DISTURBANCE, SECTION_INPUT, SECTION_STATE, STATE,
+)
+from ..vehicle_params import VehicleParams
+from .battery import battery_electrics, battery_rhs
+from .cabin import cabin_rhs, door_inflows
+from .coolant import COOLANT_NODES, coolant_rhs
+from .geometry import cabin_geometry
+from .heaters import auxiliary_electric, heat_pump
+from .integrator import rk4_step_function
+
+_TC1, _TC2, _TC3 = (COOLANT_NODES.index(n) for n in ("tc1", "tc2", "tc3"))
+
+
+class _Model:
+    """Common helpers: ``ode`` (x, u, d) -> xdot and RK4 ``step_function``."""
+
+    nx: int
+    nu: int
+    nd: int
+    ode: ca.Function
+
+    def step_function(self, dt_s: float, substeps: int) -> ca.Function:
+        """(x, u, d) -> x_next after dt_s with RK4 substeps (u, d held over the step)."""
+        return rk4_step_function(self.ode, dt_s, substeps, f"{type(self).__name__}_step")
+
+
+# --------------------------------------------------------------------------------------------
+# Full plant
+# --------------------------------------------------------------------------------------------
+class PlantModel(_Model):
+    """Full plant: coolant loop, heated air, four sections, body, battery, SOC (layout ``STATE``)."""
+
+    def __init__(self, p: VehicleParams) -> None:
+        self.p = p
+        self.geom = cabin_geometry(p)
+        self.nx, self.nu, self.nd = STATE.size, INPUT.size, DISTURBANCE.size
+        x = ca.SX.sym("x", self.nx)
+        u = ca.SX.sym("u", self.nu)
+        d = ca.SX.sym("d", self.nd)
+        xdot, outputs, powers = self._equations(x, u, d)
+        self.ode = ca.Function("plant_ode", [x, u, d], [xdot], ["x", "u", "d"], ["xdot"])
+        self.outputs = ca.Function("plant_outputs", [x, u, d], [ca.vertcat(*[outputs[n] for n in OUTPUT.names])],
+                                   ["x", "u", "d"], ["y"])
+        self.power = ca.Function("plant_power", [x, u, d], [ca.vertcat(*[powers[n] for n in ENERGY.names])],
+                                 ["x", "u", "d"], ["p"])
+        self.capacities = plant_capacities(p)
+
+    def _equations(self, x, u, d):
+        p, g = self.p, self.geom
+        tc = x[STATE.slice("coolant")]
+        t_ha, t_s, t_cb = x[STATE.index("t_ha")], x[STATE.slice("sections")], x[STATE.index("t_cb")]
+        t_bat, soc = x[STATE.index("t_bat")], x[STATE.index("soc")]
+        m_b, m_c, m_a = u[INPUT.index("m_b")], u[INPUT.index("m_c")], u[INPUT.slice("airflow")]
+        t_amb, speed = d[DISTURBANCE.index("t_amb")], d[DISTURBANCE.index("speed")]
+        p_trac = d[DISTURBANCE.index("p_traction")]
+        q_occ = d[DISTURBANCE.slice("q_occ")]
+        q_sol = d[DISTURBANCE.index("q_sol")]
+        door_open = d[DISTURBANCE.slice("door_open")]
+        door_spill = d[DISTURBANCE.slice("door_spill")]
+
+        m_door = door_inflows(t_s, t_amb, door_open, door_spill, g, p)
+        dts, dtcb, dtha, cab = cabin_rhs(t_s, t_cb, t_ha, m_a, tc[_TC2], t_amb, speed, q_occ, q_sol, m_door,
+                                         g)
+        loop = _coolant_loop_and_battery(tc, t_bat, soc, m_b, m_c, ca.sum1(m_a), cab["q_hx_cabin"], t_amb, p_trac, p)
+        xdot = ca.vertcat(loop["dtc"], dtha, dts, dtcb, loop["dt_bat"], loop["dsoc"])   # STATE order
+        outputs = _common_outputs(loop, cab)
+        outputs.update({name: cab["q_door"][i] for i, name in enumerate(OUTPUT.groups["q_door"])})
+        outputs["m_door_kg_s"] = ca.sum1(m_door)
+        outputs["t_cab_c"] = ca.dot(ca.DM(g.capacity_j_k), t_s) / float(g.capacity_j_k.sum())
+        m_tot = ca.sum1(m_a)
+        outputs["t_return_c"] = (ca.dot(m_a, t_s) + 1e-6 * ca.sum1(t_s) / N_SECTIONS) / (m_tot + 1e-6)
+        powers = _energy_terms(loop, cab)
+        return xdot, outputs, powers
+
+    def energy_step_function(self, dt_s: float, substeps: int) -> ca.Function:
+        """(x, u, d) -> (x_next, energy increments [J] in ``ENERGY`` order), one RK4 pass.
+
+        The power terms are integrated as extra RK4 states of the same scheme, so the energy
+        balance of the discrete trajectory closes to round-off (stored energy is linear in x).
+        """
+        xa = ca.SX.sym("xa", self.nx + ENERGY.size)
+        u = ca.SX.sym("u", self.nu)
+        d = ca.SX.sym("d", self.nd)
+        aug = ca.Function("plant_aug", [xa, u, d],
+                          [ca.vertcat(self.ode(xa[:self.nx], u, d), self.power(xa[:self.nx], u, d))])
+        step = rk4_step_function(aug, dt_s, substeps, "plant_aug_step")
+        x = ca.SX.sym("x", self.nx)
+        out = step(ca.vertcat(x, ca.SX.zeros(ENERGY.size)), u, d)
+        return ca.Function("plant_energy_step", [x, u, d], [out[:self.nx], out[self.nx:]],
+                           ["x", "u", "d"], ["x_next", "energy"], {"cse": True})
+
+
+def _coolant_loop_and_battery(tc, t_bat, soc, m_b, m_c, m_a_total, q_hx_cabin, t_amb, p_trac,
+                              p: VehicleParams) -> dict:
+    """Heater, coolant loop, electrics and battery (the integrated thermal management system):
+    the part shared by PlantModel and LumpedModel. tc is in ``COOLANT_NODES`` order."""
+    q_heat, q_hp, q_ptc, p_heater, _cop = heat_pump(tc[_TC1], t_amb, p)
+    p_hvac = p_heater + auxiliary_electric(m_b, m_c, m_a_total, p)
+    p_term = p_trac + p_hvac + p.auxiliary_power_w
+    i, v_oc, v_term, r, p_joule, p_chem = battery_electrics(soc, t_bat, p_term, p)
+    q_hx_bat = p.battery_coolant_ua_w_k * (tc[_TC3] - t_bat)
+    dtc, q_loss_cool = coolant_rhs(tc, m_b, m_c, q_heat, q_hx_cabin, q_hx_bat, t_amb, p)
+    dt_bat, dsoc, _q_hx, q_loss_bat = battery_rhs(t_bat, soc, tc[_TC3], i, p_joule, t_amb, p)
+    return dict(dtc=dtc, dt_bat=dt_bat, dsoc=dsoc, q_heat=q_heat, q_hp=q_hp, q_ptc=q_ptc,
+                p_heater=p_heater, p_hvac=p_hvac, p_term=p_term, p_trac=p_trac, i=i, v_oc=v_oc,
+                v_term=v_term, r=r, p_joule=p_joule, p_chem=p_chem, q_hx_bat=q_hx_bat,
+                q_loss=q_loss_cool + q_loss_bat)
+
+
+def _common_outputs(loop: dict, cab: dict) -> dict:
+    return {
+        "q_heater_w": loop["q_heat"], "q_heat_pump_w": loop["q_hp"], "q_ptc_w": loop["q_ptc"],
+        "p_heater_elec_w": loop["p_heater"], "cop": loop["q_heat"] / (loop["p_heater"] + 1e-3),
+        "p_hvac_elec_w": loop["p_hvac"], "i_bat_a": loop["i"], "v_oc_v": loop["v_oc"],
+        "v_bat_v": loop["v_term"], "r_bat_ohm": loop["r"], "p_bat_w": loop["p_term"],
+        "p_joule_w": loop["p_joule"], "q_hx_cabin_w": cab["q_hx_cabin"], "q_hx_battery_w": loop["q_hx_bat"],
+        "q_ambient_loss_w": cab["q_outer"] + loop["q_loss"],
+    }
+
+
+def _energy_terms(loop: dict, cab: dict) -> dict:
+    return {
+        "heater_heat": loop["q_heat"], "heater_electric": loop["p_heater"], "hvac_electric": loop["p_hvac"],
+        "traction_electric": loop["p_trac"], "auxiliary_electric": loop["p_term"] - loop["p_trac"] - loop["p_hvac"],
+        "battery_terminal": loop["p_term"], "battery_chemical": loop["p_chem"], "joule_heat": loop["p_joule"],
+        "solar_heat": cab["q_sol"], "occupant_heat": cab["q_occ_total"], "door_loss": cab["q_door_total"],
+        "ambient_loss": cab["q_outer"] + loop["q_loss"], "hx_cabin_heat": cab["q_hx_cabin"],
+        "hx_battery_heat": loop["q_hx_bat"],
+    }
+
+
+def plant_capacities(p: VehicleParams) -> np.ndarray:
+    """Heat capacity [J/K] of each temperature state in ``STATE`` order (0 for SOC)."""
+    g = cabin_geometry(p)
+    c = STATE.zeros()
+    c[STATE.slice("coolant")] = np.asarray(p.coolant_node_mass_kg) * p.coolant_cp_j_kg_k
+    c[STATE.index("t_ha")] = g.heated_air_capacity_j_k
+    c[STATE.slice("sections")] = g.capacity_j_k
+    c[STATE.index("t_cb")] = g.body_capacity_j_k
+    c[STATE.index("t_bat")] = p.battery_mass_kg * p.battery_cp_j_kg_k
+    return c
+
+
+def stored_energy(x_full: np.ndarray, p: VehicleParams) -> float:
+    """Thermal energy stored in all thermal masses relative to 0 degC [J]."""
+    return float(plant_capacities(p) @ np.asarray(x_full, dtype=float).ravel())
+
+
+# --------------------------------------------------------------------------------------------
+# Upper-layer predictor (paper X_H)
+# --------------------------------------------------------------------------------------------
+class LumpedModel(_Model):
+    """One-section cabin + coolant + battery: x_H (9), u_H = [m_b, m_c], d_H (6), layouts ``LUMPED_*``."""
+
+    def __init__(self, p: VehicleParams) -> None:
+        self.p = p
+        self.geom = cabin_geometry(p, lumped=True)
+        self.nx, self.nu, self.nd = LUMPED_STATE.size, LUMPED_INPUT.size, LUMPED_DISTURBANCE.size
+        x = ca.SX.sym("x", self.nx)
+        u = ca.SX.sym("u", self.nu)
+        d = ca.SX.sym("d", self.nd)
+        tc = x[LUMPED_STATE.slice("coolant")]
+        t_ha, t_cab, t_cb, t_bat, soc = (x[LUMPED_STATE.index(n)] for n in ("t_ha", "t_cab", "t_cb", "t_bat", "soc"))
+        t_amb, speed, p_trac, q_occ, q_sol, m_a = (
+            d[LUMPED_DISTURBANCE.index(n)] for n in ("t_amb", "speed", "p_traction", "q_occ_total", "q_sol", "m_a_total"))
+        m_b, m_c = u[LUMPED_INPUT.index("m_b")], u[LUMPED_INPUT.index("m_c")]
+        dts, dtcb, dtha, cab = cabin_rhs(ca.vertcat(t_cab), t_cb, t_ha, ca.vertcat(m_a), tc[_TC2], t_amb, speed,
+                                         ca.vertcat(q_occ), q_sol, ca.SX.zeros(1), self.geom)
+        loop = _coolant_loop_and_battery(tc, t_bat, soc, m_b, m_c, m_a, cab["q_hx_cabin"], t_amb, p_trac, p)
+        xdot = ca.vertcat(loop["dtc"], dtha, dts, dtcb, loop["dt_bat"], loop["dsoc"])   # LUMPED_STATE order
+        self.ode = ca.Function("lumped_ode", [x, u, d], [xdot], ["x", "u", "d"], ["xdot"])
+        outs = _common_outputs(loop, cab)
+        self.output_names = tuple(outs)
+        self.outputs = ca.Function("lumped_outputs", [x, u, d], [ca.vertcat(*outs.values())], ["x", "u", "d"], ["y"])
+
+
+# --------------------------------------------------------------------------------------------
+# Lower-layer predictor (paper X_L, f_open)
+# --------------------------------------------------------------------------------------------
+class SectionModel(_Model):
+    """Four sections + heated air + body with doors: x_L (6), u_L = m_a1..4, d_L (16), layouts ``SECTION_*``."""
+
+    def __init__(self, p: VehicleParams) -> None:
+        self.p = p
+        self.geom = cabin_geometry(p)
+        self.nx, self.nu, self.nd = SECTION_STATE.size, SECTION_INPUT.size, SECTION_DISTURBANCE.size
+        x = ca.SX.sym("x", self.nx)
+        u = ca.SX.sym("u", self.nu)
+        d = ca.SX.sym("d", self.nd)
+        t_s = x[SECTION_STATE.slice("sections")]
+        t_ha, t_cb = x[SECTION_STATE.index("t_ha")], x[SECTION_STATE.index("t_cb")]
+        t_amb, speed, tc2 = (d[SECTION_DISTURBANCE.index(n)] for n in ("t_amb", "speed", "tc2"))
+        q_occ, q_sol = d[SECTION_DISTURBANCE.slice("q_occ")], d[SECTION_DISTURBANCE.index("q_sol")]
+        door_open = d[SECTION_DISTURBANCE.slice("door_open")]
+        door_spill = d[SECTION_DISTURBANCE.slice("door_spill")]
+        m_a = u[SECTION_INPUT.slice("airflow")]
+        m_door = door_inflows(t_s, t_amb, door_open, door_spill, self.geom, p)
+        dts, dtcb, dtha, _cab = cabin_rhs(t_s, t_cb, t_ha, m_a, tc2, t_amb, speed, q_occ, q_sol, m_door,
+                                          self.geom)
+        xdot = ca.vertcat(dts, dtha, dtcb)   # SECTION_STATE order
+        self.ode = ca.Function("section_ode", [x, u, d], [xdot], ["x", "u", "d"], ["xdot"])
+
+
+def section_state(x_full: np.ndarray) -> np.ndarray:
+    """x_L (``SECTION_STATE``: t_s1..t_s4, t_ha, t_cb) from the full plant state."""
+    x = np.asarray(x_full, dtype=float).ravel()
+    return x[STATE.indices(SECTION_STATE.names)]
+
+
+def lumped_state(x_full: np.ndarray, p: VehicleParams) -> np.ndarray:
+    """x_H from the full plant state; T_cab is the air-mass-weighted mean of the sections.
+
+    The interior share of each section's capacity is split like its air, so this weighting is
+    also the capacity weighting and the lumped state holds the same stored energy.
+    """
+    x = np.asarray(x_full, dtype=float).ravel()
+    w = np.asarray(p.section_air_fractions, dtype=float)
+    t_cab = float(w @ x[STATE.slice("sections")] / w.sum())
+    return np.array([t_cab if name == "t_cab" else x[STATE.index(name)] for name in LUMPED_STATE.names])

@@ -1,0 +1,165 @@
+"""Scenario: one simulated run (ambient, initial state, set points, drive cycle, door openings, HVAC).
+
+Frozen pydantic models; a scenario that validates is runnable (door openings inside the run and
+non-overlapping, drive cycle readable).
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import Annotated, Any
+
+from pydantic import BaseModel, field_validator, model_validator
+
+from .drive_cycle import DriveCycle, load_drive_cycle
+from .layouts import N_COOLANT_NODES, N_SECTIONS
+from .validation import FRACTIONS_EXPECTED, STRICT_MODEL_CONFIG, Expected, FieldProblem, check_fractions
+from .validation import documented as _f
+
+
+class InitialState(BaseModel):
+    """Initial plant state; a temperature left out starts at the ambient temperature (cold soak)."""
+
+    model_config = STRICT_MODEL_CONFIG
+
+    section_c: list[float] | None = _f("section air temperatures 1..4 [degC]; default: ambient", None, min_length=N_SECTIONS, max_length=N_SECTIONS)
+    body_c: float | None = _f("cabin body temperature [degC]; default: ambient", None, ge=-50, le=80)
+    heated_air_c: float | None = _f("heated air temperature [degC]; default: ambient", None, ge=-50, le=100)
+    coolant_c: list[float] | None = _f("coolant temperatures Tc1..Tc4 [degC]; default: ambient", None, min_length=N_COOLANT_NODES, max_length=N_COOLANT_NODES)
+    battery_c: float | None = _f("battery temperature [degC]; default: ambient", None, ge=-50, le=80)
+    soc: float = _f("initial state of charge [-]", 0.8, ge=0.05, le=1.0)
+
+    @field_validator("section_c", "coolant_c")
+    @classmethod
+    def _temperatures_in_range(cls, v: list[float] | None) -> list[float] | None:
+        if v is not None:
+            for i, item in enumerate(v):
+                if not (-50.0 <= item <= 100.0):
+                    raise ValueError(f"item {i} is {item}, must be in [-50, 100] degC")
+        return v
+
+
+class Setpoints(BaseModel):
+    """Comfort and battery targets shared by every controller."""
+
+    model_config = STRICT_MODEL_CONFIG
+
+    cabin_c: float = _f("cabin set temperature T_set,c [degC]; source: the paper (23 degC)", 23.0, ge=10, le=35)
+    battery_c: float = _f("battery set temperature T_set,b [degC]; assumption: 20 degC, low end of the usual 15-35 degC window", 20.0, ge=0, le=45)
+
+
+class DriveCycleSpec(BaseModel):
+    """Which speed trace the vehicle follows."""
+
+    model_config = STRICT_MODEL_CONFIG
+
+    name: str = _f("packaged cycle name ('udds') or a label for `file`", "udds", min_length=1)
+    file: str | None = _f("CSV with columns time_s, speed_m_s; overrides the packaged cycle", None)
+    repetitions: int = _f("how many times the cycle is repeated [-]", 2, ge=1, le=100)
+
+
+class DoorOpening(BaseModel):
+    """One door opening; passengers board (and start emitting heat) when the door closes."""
+
+    model_config = STRICT_MODEL_CONFIG
+
+    time_s: float = _f("opening time from the start of the run [s]", ge=0)
+    duration_s: float = _f("how long the door stays open [s]", gt=0, le=600)
+    section: int = _f("section whose door opens (1 front-left, 2 front-right, 3 rear-left, 4 rear-right) [-]", ge=1, le=N_SECTIONS)
+    passengers_boarding: int = _f("persons who sit down in that section on closing [-]", 0, ge=0, le=3)
+
+
+class Scenario(BaseModel):
+    """One simulated run: ambient, initial state, drive cycle, door events and HVAC settings."""
+
+    model_config = STRICT_MODEL_CONFIG
+
+    name: str = _f("scenario name", min_length=1)
+    ambient_temperature_c: float = _f("outside air temperature T_amb [degC]", ge=-30, le=45)
+    initial: InitialState = _f("initial state", InitialState())
+    setpoints: Setpoints = _f("set points", Setpoints())
+    drive_cycle: DriveCycleSpec = _f("drive cycle", DriveCycleSpec())
+    duration_s: float | None = _f("run length [s]; default: cycle duration x repetitions", None, gt=0, le=1e6)
+    door_events: list[DoorOpening] = _f("door openings, non-overlapping", [])
+    occupants: list[int] = _f("persons seated per section 1..4 at the start [-]; default: driver only", [1, 0, 0, 0], min_length=N_SECTIONS, max_length=N_SECTIONS)
+    solar_flux_w_m2: float = _f("solar irradiance on the glazing [W/m^2]; assumption: 0 on a winter morning", 0.0, ge=0, le=1400)
+    step_s: float = _f("control / publish step [s]", 1.0, gt=0, le=60)
+    substep_s: float = _f("max RK4 integration step [s]", 0.1, gt=0, le=0.1)
+    blower_flow_kg_s: float = _f("total inflow air set by the HVAC for every controller [kg/s]; source: range 0.02-0.12 kg/s (fourZoneVehicleCab); 0.10 chosen so that warm-up takes ~15-25 min", 0.10, ge=0.02, le=0.12)
+    nominal_split: Annotated[list[float], Expected(FRACTIONS_EXPECTED)] = _f("fixed air distribution to sections 1..4 [-], sums to 1; assumption: front-heavy", [0.3, 0.3, 0.2, 0.2], min_length=N_SECTIONS, max_length=N_SECTIONS)
+
+    @field_validator("occupants")
+    @classmethod
+    def _occupants_range(cls, v: list[int]) -> list[int]:
+        for i, item in enumerate(v):
+            if not (0 <= item <= 3):
+                raise ValueError(f"item {i} is {item}, must be in [0, 3] persons")
+        return v
+
+    @field_validator("nominal_split")
+    @classmethod
+    def _split_sums_to_one(cls, v: list[float]) -> list[float]:
+        check_fractions(v, "nominal_split")
+        return v
+
+    @model_validator(mode="after")
+    def _resolve_and_check(self) -> "Scenario":
+        cycle = _cached_cycle(self.drive_cycle.name, self.drive_cycle.file)
+        if self.duration_s is None:
+            # Frozen model: fill the derived default once, during validation.
+            object.__setattr__(self, "duration_s", cycle.duration_s * self.drive_cycle.repetitions)
+        self._check_door_events()
+        return self
+
+    def _check_door_events(self) -> None:
+        assert self.duration_s is not None
+        for i, ev in enumerate(self.door_events):
+            end = ev.time_s + ev.duration_s
+            if end > self.duration_s:
+                raise FieldProblem(
+                    f"door_events[{i}]",
+                    f"ends at {end:g} s, after the end of the run at {self.duration_s:g} s",
+                    f"time_s + duration_s <= duration_s = {self.duration_s:g}",
+                )
+        order = sorted(range(len(self.door_events)), key=lambda k: self.door_events[k].time_s)
+        for a, b in zip(order, order[1:]):
+            ea, eb = self.door_events[a], self.door_events[b]
+            if eb.time_s < ea.time_s + ea.duration_s:
+                raise FieldProblem(
+                    f"door_events[{b}]",
+                    f"overlaps door_events[{a}] (section {eb.section} at {eb.time_s:g}-{eb.time_s + eb.duration_s:g} s"
+                    f" vs section {ea.section} at {ea.time_s:g}-{ea.time_s + ea.duration_s:g} s)",
+                    "non-overlapping door events",
+                )
+
+    @property
+    def duration(self) -> float:
+        """Resolved run length [s]."""
+        assert self.duration_s is not None
+        return float(self.duration_s)
+
+
+@lru_cache(maxsize=32)
+def _cached_cycle(name: str, file: str | None) -> DriveCycle:
+    """The scenario's cycle, loaded once per (name, file); a bad cycle raises ``FieldProblem``."""
+    return load_drive_cycle(name, file)
+
+
+def resolved_initial_state(s: Scenario) -> dict[str, Any]:
+    """Initial temperatures with defaults filled in [degC], and SOC [-]."""
+    amb = s.ambient_temperature_c
+    i = s.initial
+    return {
+        "section_c": list(i.section_c) if i.section_c is not None else [amb] * N_SECTIONS,
+        "body_c": i.body_c if i.body_c is not None else amb,
+        "heated_air_c": i.heated_air_c if i.heated_air_c is not None else amb,
+        "coolant_c": list(i.coolant_c) if i.coolant_c is not None else [amb] * N_COOLANT_NODES,
+        "battery_c": i.battery_c if i.battery_c is not None else amb,
+        "soc": i.soc,
+    }
+
+
+def scenario_to_dict(s: Scenario) -> dict:
+    """JSON-able dict of the scenario (defaults resolved), for reports."""
+    out = s.model_dump(mode="json")
+    out["initial"] = {**out["initial"], **resolved_initial_state(s)}
+    return out

@@ -1,0 +1,171 @@
+"""Conversions between the ev_climate_msgs messages and the core's vectors and Observation.
+
+Both directions live here so that what the plant publishes and what a controller rebuilds from
+it can be checked as one round trip. Vectors are addressed through ``ev_climate_plant.layouts``.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from builtin_interfaces.msg import Time
+
+from ev_climate_msgs.msg import (
+    BatteryState, CabinState, CoolantFlowCommand, CoolantState, SectionAirflowCommand, VehicleState,
+)
+from ev_climate_plant.layouts import INPUT, OUTPUT, STATE
+from ev_climate_plant.observation import Observation
+
+from .topics import STATE_KINDS
+
+__all__ = [
+    "STATE_MESSAGE_TYPES", "FRAME_ID", "to_time", "to_seconds", "stamp_ns", "all_finite",
+    "plant_messages", "observation_from_messages", "coolant_command", "airflow_command",
+    "coolant_flows", "airflow_flows", "StepAssembler",
+]
+
+# Message type of each state kind (``topics.STATE_KINDS`` order).
+STATE_MESSAGE_TYPES: dict[str, type] = dict(zip(STATE_KINDS, (CabinState, CoolantState, BatteryState, VehicleState)))
+FRAME_ID = "ev"  # header.frame_id of every plant message
+
+_X = STATE.index
+_SECTIONS = STATE.slice("sections")
+
+
+def to_time(t_s: float) -> Time:
+    """Simulated time [s] as a ROS Time (rounded to the nanosecond)."""
+    ns = int(round(t_s * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def to_seconds(stamp: Time) -> float:
+    """ROS Time as seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def stamp_ns(stamp: Time) -> int:
+    """ROS Time as integer nanoseconds (exact key for matching a step)."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def all_finite(*values: float) -> bool:
+    """True when every value is a finite number (guards solvers and the integrator)."""
+    return all(math.isfinite(float(v)) for v in values)
+
+
+# ---------------------------------------------------------------------------- plant state
+def plant_messages(sim) -> tuple[CabinState, CoolantState, BatteryState, VehicleState]:
+    """The four state messages of the simulator's current step (``sim``: PlantSimulator)."""
+    x, u, y = sim.x, sim.u, sim.outputs()
+    obs = sim.observation()
+    stamp = to_time(sim.t_s)
+    cabin = CabinState(
+        section_temperature_c=[float(v) for v in x[_SECTIONS]],
+        mean_air_temperature_c=y["t_cab_c"],
+        body_temperature_c=float(x[_X("t_cb")]),
+        heated_air_temperature_c=float(x[_X("t_ha")]),
+        ambient_temperature_c=obs.ambient_c,
+        section_airflow_kg_s=[float(v) for v in u[INPUT.slice("airflow")]],
+        door_heat_loss_w=[max(0.0, y[name]) for name in OUTPUT.groups["q_door"]],
+        occupants=list(obs.occupants),
+        door_open=list(obs.door_open),
+    )
+    coolant = CoolantState(
+        tc1_c=float(x[_X("tc1")]), tc2_c=float(x[_X("tc2")]), tc3_c=float(x[_X("tc3")]),
+        tc4_c=float(x[_X("tc4")]), battery_flow_kg_s=float(u[INPUT.index("m_b")]),
+        cabin_flow_kg_s=float(u[INPUT.index("m_c")]),
+        heat_pump_heat_w=y["q_heater_w"], heat_pump_electric_power_w=y["p_heater_elec_w"],
+        heat_pump_cop=y["cop"],
+    )
+    battery = BatteryState(
+        temperature_c=float(x[_X("t_bat")]), soc=float(x[_X("soc")]), current_a=y["i_bat_a"],
+        voltage_v=y["v_bat_v"], power_w=y["p_bat_w"], joule_heat_w=y["p_joule_w"],
+    )
+    vehicle = VehicleState(
+        speed_m_s=obs.speed_m_s, traction_power_w=obs.traction_power_w, hvac_power_w=y["p_hvac_elec_w"],
+        distance_m=sim.distance_m, traction_energy_j=sim.energy["traction_electric"],
+        hvac_energy_j=sim.energy["hvac_electric"],
+    )
+    for msg in (cabin, coolant, battery, vehicle):
+        msg.header.stamp = stamp
+        msg.header.frame_id = FRAME_ID
+    return cabin, coolant, battery, vehicle
+
+
+def observation_from_messages(cabin: CabinState, coolant: CoolantState, battery: BatteryState,
+                              vehicle: VehicleState) -> Observation:
+    """Rebuild the controllers' Observation from one step's four state messages."""
+    x = np.empty(STATE.size)
+    x[STATE.slice("coolant")] = [coolant.tc1_c, coolant.tc2_c, coolant.tc3_c, coolant.tc4_c]
+    x[_X("t_ha")] = cabin.heated_air_temperature_c
+    x[_SECTIONS] = cabin.section_temperature_c
+    x[_X("t_cb")] = cabin.body_temperature_c
+    x[_X("t_bat")] = battery.temperature_c
+    x[_X("soc")] = battery.soc
+    u_applied = np.empty(INPUT.size)
+    u_applied[INPUT.slice("coolant")] = coolant_flows(coolant)
+    u_applied[INPUT.slice("airflow")] = cabin.section_airflow_kg_s
+    return Observation(
+        t_s=to_seconds(cabin.header.stamp),
+        x=x,
+        ambient_c=cabin.ambient_temperature_c,
+        speed_m_s=vehicle.speed_m_s,
+        traction_power_w=vehicle.traction_power_w,
+        door_open=tuple(bool(v) for v in cabin.door_open),
+        occupants=tuple(int(v) for v in cabin.occupants),
+        u_applied=u_applied,
+    )
+
+
+# ---------------------------------------------------------------------------- commands
+def coolant_command(stamp: Time, flows: Sequence[float]) -> CoolantFlowCommand:
+    """A coolant split command (``flows``: battery, cabin branch [kg/s]) stamped with ``stamp``."""
+    m_b, m_c = (float(v) for v in flows)
+    msg = CoolantFlowCommand(battery_flow_kg_s=m_b, cabin_flow_kg_s=m_c)
+    msg.header.stamp = stamp
+    return msg
+
+
+def airflow_command(stamp: Time, flows: Sequence[float]) -> SectionAirflowCommand:
+    """A section airflow command (``flows``: sections 1..4 [kg/s]) stamped with ``stamp``."""
+    msg = SectionAirflowCommand(airflow_kg_s=[float(v) for v in flows])
+    msg.header.stamp = stamp
+    return msg
+
+
+def coolant_flows(msg: CoolantFlowCommand | CoolantState) -> list[float]:
+    """The coolant split of a command or of the applied state, ``INPUT`` "coolant" order [kg/s]."""
+    return [msg.battery_flow_kg_s, msg.cabin_flow_kg_s]
+
+
+def airflow_flows(msg: SectionAirflowCommand) -> list[float]:
+    """The section airflows of a command, ``INPUT`` "airflow" order [kg/s]."""
+    return list(msg.airflow_kg_s)
+
+
+# ---------------------------------------------------------------------------- one step
+class StepAssembler:
+    """Collects the state messages of one step; yields them once all four share a stamp."""
+
+    def __init__(self) -> None:
+        self._steps: dict[int, dict[str, object]] = {}
+        self.last_done_ns = -1
+
+    def add(self, kind: str, msg) -> dict[str, object] | None:
+        """Add one message; returns the complete step, or None. Stale steps return None."""
+        t_ns = stamp_ns(msg.header.stamp)
+        if t_ns <= self.last_done_ns:
+            return None
+        parts = self._steps.setdefault(t_ns, {})
+        parts[kind] = msg
+        if len(parts) < len(STATE_KINDS):
+            return None
+        self.close(t_ns)
+        return parts
+
+    def close(self, t_ns: int) -> None:
+        """Mark the step at ``t_ns`` done (answered or rejected); forget it and older parts."""
+        self.last_done_ns = max(self.last_done_ns, t_ns)
+        for old in [k for k in self._steps if k <= t_ns]:
+            del self._steps[old]

@@ -1,0 +1,33 @@
+"""Topic names and QoS profiles of the graph, written once.
+
+The plant publishes the four state topics of each step, ``/clock``, the door events and
+``/diagnostics``; the controller layers answer on the command topics and publish their status.
+Every node, test and tool takes the names and profiles from here.
+"""
+from __future__ import annotations
+
+from types import MappingProxyType
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+__all__ = ["TOPICS", "STATE_KINDS", "STATE_QOS", "DOOR_QOS", "COMMAND_QOS", "CLOCK_QOS", "DIAGNOSTICS_QOS"]
+
+# The four state messages the plant publishes per step, all stamped with the step's time.
+STATE_KINDS: tuple[str, ...] = ("cabin", "coolant", "battery", "vehicle")
+
+TOPICS = MappingProxyType({
+    "cabin": "/plant/cabin", "coolant": "/plant/coolant", "battery": "/plant/battery",
+    "vehicle": "/plant/vehicle", "door": "/plant/door",
+    "coolant_cmd": "/control/coolant_flows", "airflow_cmd": "/control/section_airflows",
+    "status": "/control/status",
+    "clock": "/clock", "diagnostics": "/diagnostics",
+})
+
+STATE_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+# Late joiners (a controller or recorder started after a door opened) still get the door history.
+DOOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+COMMAND_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+# rclpy's default for a plain depth (reliable, keep last 10).
+CLOCK_QOS = QoSProfile(depth=10)
+DIAGNOSTICS_QOS = QoSProfile(depth=10)

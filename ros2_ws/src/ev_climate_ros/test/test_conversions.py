@@ -1,0 +1,108 @@
+"""Message <-> core conversions on real messages (CDR-serialised and back), and step assembly."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+
+from ev_climate_msgs.msg import CoolantFlowCommand, SectionAirflowCommand
+from ev_climate_plant.layouts import INPUT, STATE
+from ev_climate_plant.loading import load_scenario, load_vehicle_params
+from ev_climate_plant.scenario import Scenario
+from ev_climate_plant.simulator import PlantSimulator
+from ev_climate_ros.conversions import (
+    STATE_MESSAGE_TYPES, StepAssembler, airflow_command, airflow_flows, coolant_command, coolant_flows,
+    observation_from_messages, plant_messages, stamp_ns, to_seconds, to_time,
+)
+from ev_climate_ros.topics import STATE_KINDS
+
+DOOR_AT_S = 2.0
+
+
+def over_the_wire(msg):
+    """``msg`` after a CDR round trip, as a subscriber receives it."""
+    return deserialize_message(serialize_message(msg), type(msg))
+
+
+@pytest.fixture(scope="module")
+def sim_at_open_door() -> PlantSimulator:
+    """The packaged case study with the door of section 4 open from 2 s, stepped to 3 s."""
+    data = load_scenario().model_dump()
+    data.pop("duration_s")  # follows the new door events
+    data["door_events"] = [{"time_s": DOOR_AT_S, "duration_s": 5.0, "section": 4, "passengers_boarding": 1}]
+    scenario = Scenario.model_validate(data)
+    sim = PlantSimulator(load_vehicle_params(), scenario)
+    for m_c in (0.10, 0.15, 0.20):  # a different input each step: u_applied must be the last one
+        sim.step(sim.nominal_input(0.05, m_c))
+    return sim
+
+
+def test_state_messages_rebuild_the_simulators_observation_exactly(sim_at_open_door) -> None:
+    sim = sim_at_open_door
+    received = [over_the_wire(m) for m in plant_messages(sim)]
+    rebuilt = observation_from_messages(*received)
+    expected = sim.observation()
+    assert expected.door_open == (False, False, False, True) and expected.occupants == (1, 0, 0, 0)
+    for field in dataclasses.fields(expected):
+        np.testing.assert_array_equal(getattr(rebuilt, field.name), getattr(expected, field.name), err_msg=field.name)
+    assert rebuilt.state("t_bat") == sim.x[STATE.index("t_bat")]
+
+
+def test_state_messages_carry_the_step_stamp_in_layout_order(sim_at_open_door) -> None:
+    sim = sim_at_open_door
+    cabin, coolant, battery, vehicle = (over_the_wire(m) for m in plant_messages(sim))
+    assert {stamp_ns(m.header.stamp) for m in (cabin, coolant, battery, vehicle)} == {3_000_000_000}
+    assert list(cabin.section_temperature_c) == list(sim.x[STATE.slice("sections")])
+    assert list(cabin.section_airflow_kg_s) == list(sim.u[INPUT.slice("airflow")])
+    assert coolant_flows(coolant) == [0.05, 0.20]
+    assert cabin.door_heat_loss_w[3] > 0.0 and list(cabin.door_heat_loss_w[:3]) == [0.0, 0.0, 0.0]
+    assert [coolant.tc1_c, coolant.tc4_c] == [sim.x[STATE.index("tc1")], sim.x[STATE.index("tc4")]]
+
+
+@pytest.mark.parametrize("t_s", [0.0, 1.0, 2394.5, 1e-9, 86_400.000000001])
+def test_stamps_round_trip_to_the_nanosecond(t_s: float) -> None:
+    stamp = over_the_wire(to_time(t_s))
+    assert stamp_ns(stamp) == round(t_s * 1e9)
+    assert to_seconds(stamp) == pytest.approx(t_s, abs=1e-9)
+
+
+def test_commands_round_trip_message_core_message() -> None:
+    stamp = to_time(12.0)
+    coolant = over_the_wire(coolant_command(stamp, np.array([0.05, 0.2])))
+    airflow = over_the_wire(airflow_command(stamp, np.array([0.03, 0.03, 0.02, 0.02])))
+    assert isinstance(coolant, CoolantFlowCommand) and isinstance(airflow, SectionAirflowCommand)
+    assert coolant_flows(coolant) == [0.05, 0.2] and airflow_flows(airflow) == [0.03, 0.03, 0.02, 0.02]
+    assert coolant_command(coolant.header.stamp, coolant_flows(coolant)) == coolant
+    assert airflow_command(airflow.header.stamp, airflow_flows(airflow)) == airflow
+
+
+def _state_messages(t_s: float) -> dict[str, object]:
+    messages = {kind: msg_type() for kind, msg_type in STATE_MESSAGE_TYPES.items()}
+    for msg in messages.values():
+        msg.header.stamp = to_time(t_s)
+    return messages
+
+
+def test_step_assembler_yields_a_step_once_all_four_share_a_stamp() -> None:
+    assembler = StepAssembler()
+    step1, step2 = _state_messages(1.0), _state_messages(2.0)
+    assert assembler.add("cabin", step2["cabin"]) is None          # a part of the next step first
+    for kind in STATE_KINDS[:-1]:
+        assert assembler.add(kind, step1[kind]) is None
+    complete = assembler.add(STATE_KINDS[-1], step1[STATE_KINDS[-1]])
+    assert complete == step1 and list(complete) == list(STATE_KINDS)
+    assert assembler.add("cabin", step1["cabin"]) is None          # a step already answered is stale
+    for kind in STATE_KINDS[1:]:
+        result = assembler.add(kind, step2[kind])
+    assert result == step2                                          # the early part was kept
+
+
+def test_step_assembler_close_forgets_the_step_and_older_parts() -> None:
+    assembler = StepAssembler()
+    assembler.add("cabin", _state_messages(1.0)["cabin"])
+    assembler.close(stamp_ns(to_time(2.0)))
+    assert assembler.last_done_ns == 2_000_000_000
+    late = _state_messages(1.0)
+    assert all(assembler.add(kind, late[kind]) is None for kind in STATE_KINDS)

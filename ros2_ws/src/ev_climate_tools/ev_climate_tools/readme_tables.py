@@ -1,0 +1,71 @@
+"""The results tables of README.md ("Results of the default case study"), from metrics.json.
+
+The case study writes them to ``<out>/readme_tables.md`` next to report.md; README.md
+holds a copy, and a test checks that copy against the tables generated from a committed
+real run's metrics.json (so README numbers cannot drift from what the code reports).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ev_climate_tools.metrics import BASELINES, CONTROLLERS, REDUCED_METRICS
+
+#: Per-controller rows: metric key -> label; ``{window}`` / ``{band}`` are filled in.
+README_ROWS = (
+    ("door_section_drop_c", "door-section drop [K]"),
+    ("max_section_gap_c", "max section gap over {window} s of recovery [K]"),
+    ("mean_cabin_overshoot_c", "mean cabin overshoot after closing [K]"),
+    ("recovery_time_s", "recovery to ±{band} K in every section [s]"),
+    ("hvac_energy_kwh", "HVAC energy [kWh]"),
+)
+
+#: Reduction name -> label of its row.
+REDUCTION_LABELS = {
+    "door_section_drop": "door-section drop",
+    "max_section_gap": "max section gap",
+    "mean_cabin_overshoot": "mean cabin overshoot",
+}
+
+
+def _cell(key: str, value: Any) -> str:
+    """3 significant digits; a missing recovery time means the run never recovered."""
+    if value is None:
+        return "never" if key == "recovery_time_s" else "n/a"
+    return f"{value:.3g}"
+
+
+def _row(cells: list[str]) -> str:
+    return "| " + " | ".join(cells) + " |"
+
+
+def _reduction_cell(metrics: dict[str, Any], red: str, base: str) -> str:
+    """'ours % / paper %'; an undefined reduction names the baseline value that caused it."""
+    ours = metrics["reductions_pct"][red].get(f"vs_{base}")
+    paper = metrics["paper_pct"][red][f"vs_{base}"]
+    if ours is None:
+        baseline = metrics["controllers"][base].get(REDUCED_METRICS[red])
+        ours_text = "n/a" if baseline is None else f"n/a (baseline {baseline:.3g} K)"
+    else:
+        ours_text = f"{ours:.1f} %"
+    return f"{ours_text} / {paper:g} %"
+
+
+def readme_tables(metrics: dict[str, Any], window_s: float, band_c: float) -> str:
+    """Markdown of README's two results tables: metrics per controller, reductions vs the paper.
+
+    ``window_s`` [s] and ``band_c`` [K] are the recovery window and band the metrics used.
+    """
+    ctrl = metrics["controllers"]
+    names = [c for c in CONTROLLERS if c in ctrl]
+    lines = [_row(["metric", *names]), "|" + "---|" * (len(names) + 1)]
+    for key, label in README_ROWS:
+        text = label.format(window=f"{window_s:g}", band=f"{band_c:g}")
+        lines.append(_row([text, *[_cell(key, ctrl[n].get(key)) for n in names]]))
+    bases = [b for b in BASELINES if b in ctrl]
+    if "hierarchical" in ctrl and bases:
+        lines += ["", _row(["hierarchical's reduction", *[f"vs {b}: ours / paper" for b in bases]]),
+                  "|" + "---|" * (len(bases) + 1)]
+        lines += [_row([REDUCTION_LABELS[red], *[_reduction_cell(metrics, red, b) for b in bases]])
+                  for red in REDUCED_METRICS]
+    return "\n".join(lines) + "\n"

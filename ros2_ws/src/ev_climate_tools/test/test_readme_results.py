@@ -1,0 +1,33 @@
+"""README's results tables are the ones the report code generates from a real run (defect 5).
+
+``data/case_study_metrics.json`` is the metrics.json of a default ``scripts/run-case-study``
+run. After a new run, copy its metrics.json there and paste its ``readme_tables.md`` into
+README.md ("Results of the default case study").
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ev_climate_tools.metrics import DEFAULT_BAND_C, DEFAULT_WINDOW_S
+from ev_climate_tools.readme_tables import readme_tables
+
+README = Path(__file__).resolve().parents[4] / "README.md"
+RUN_METRICS = Path(__file__).resolve().parent / "data" / "case_study_metrics.json"
+
+
+def test_readme_results_tables_match_the_committed_run() -> None:
+    tables = readme_tables(json.loads(RUN_METRICS.read_text(encoding="utf-8")),
+                           DEFAULT_WINDOW_S, DEFAULT_BAND_C)
+    assert tables in README.read_text(encoding="utf-8"), (
+        f"README.md's results tables differ from those generated from {RUN_METRICS.name}; "
+        f"paste these:\n{tables}")
+
+
+def test_committed_run_is_the_default_case_study() -> None:
+    metrics = json.loads(RUN_METRICS.read_text(encoding="utf-8"))
+    assert metrics["scenario"]["name"] == "case_study_minus7c_udds_door4"
+    assert f"W = {DEFAULT_WINDOW_S:g} s" in metrics["definitions"]["recovery_window"]
+    assert f"+/- {DEFAULT_BAND_C:g} K" in metrics["definitions"]["recovery_time_s"]
+    assert list(metrics["controllers"]) == ["hierarchical", "rule_based", "single_layer"]
