@@ -22,7 +22,7 @@ def write_scenario(path: Path, duration_s: float = 120.0, door_at_s: float | Non
             {"time_s": door_at_s, "duration_s": door_duration_s, "section": 4, "passengers_boarding": 1}],
     }
     if warm:
-        scenario["initial"] = {"section_c": [22.5, 22.5, 22.0, 22.0], "body_c": 15.0, "heated_air_c": 35.0,
+        scenario["initial"] = {"section_c": [22.5, 22.5, 22.0, 22.0], "interior_c": [22.0, 22.0, 21.5, 21.5], "body_c": 15.0, "heated_air_c": 35.0,
                                "coolant_c": [45.0, 40.0, 20.0, 35.0], "battery_c": 12.0, "soc": 0.8}
     scenario.update(overrides)
     path.write_text(yaml.safe_dump(scenario, sort_keys=False))

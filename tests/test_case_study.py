@@ -24,16 +24,18 @@ from ev_climate_bag.records import BagError
 from ev_climate_bag.recovery import recover_bag
 from ev_climate_bag.replay import Player
 from ev_climate_mpc.controller_node import ControllerNode
+from ev_climate_mpc.registry import CONTROLLER_LAYERS
 from ev_climate_msgs.msg import CabinState, CoolantFlowCommand, SectionAirflowCommand
 from ev_climate_ros.conversions import stamp_ns
 from ev_climate_ros.topics import COMMAND_QOS, STATE_KINDS, TOPICS
 
 from scenarios import write_scenario
 
-CONTROLLERS = ("hierarchical", "single_layer", "rule_based")
+CONTROLLERS = tuple(CONTROLLER_LAYERS)  # run-case-study runs every registered controller by default
 PLANT_STATE_TOPICS = tuple(TOPICS[kind] for kind in STATE_KINDS)
 DURATION_S, DOOR_AT_S, DOOR_S = 100.0, 30.0, 20.0
 STEPS = int(DURATION_S) + 1  # states 0..DURATION_S, one per 1 s step
+WINDOW = ["--window", str(DURATION_S - DOOR_AT_S - DOOR_S)]  # the recovery window up to the end of the run
 
 
 def _run(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
@@ -47,7 +49,7 @@ def study(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("case_study")
     scenario = write_scenario(root / "short.yaml", duration_s=DURATION_S, door_at_s=DOOR_AT_S, door_duration_s=DOOR_S)
     out = root / "out"
-    result = _run("-m", "ev_climate_tools.case_study", "--scenario", str(scenario), "--out", str(out))
+    result = _run("-m", "ev_climate_tools.case_study", "--scenario", str(scenario), "--out", str(out), *WINDOW)
     assert result.returncode == 0, result.stderr[-3000:]
     return out
 
@@ -71,7 +73,28 @@ def test_results_layout(study: Path) -> None:
     assert set(metrics["controllers"]) == set(CONTROLLERS)
     assert metrics["paper_pct"]["door_section_drop"] == {"vs_single_layer": 46.96, "vs_rule_based": 51.33}
     assert set(metrics["reductions_pct"]) == {"door_section_drop", "max_section_gap", "mean_cabin_overshoot"}
+    assert metrics["compare_with_paper"] is False  # a short test scenario, not the paper's
+    for name, m in metrics["controllers"].items():
+        split = sum(m[f"hvac_{k}_energy_kwh"] for k in ("heat_pump", "ptc", "blower", "pumps"))
+        assert split == pytest.approx(m["hvac_energy_kwh"], rel=0.02), name  # trapezoid vs the plant's RK4 sum
+        assert m["valve_reversals_m_b"] >= 0 and m["mean_section_gap_c"] is not None and m["range_km"] > 0
     assert not list(study.parent.glob(".out.partial-*"))
+
+
+def test_comfort_metrics_for_every_controller(study: Path) -> None:
+    """Per-section PMV/PPD from the bags: whole run and door event for every controller, figure, report."""
+    metrics = json.loads((study / "metrics.json").read_text())
+    assert "comfort_mapping" in metrics["definitions"]
+    event = metrics["door_events"][0]["controllers"]
+    for name, m in metrics["controllers"].items():
+        for key in ("mean_pmv", "mean_ppd_pct", "discomfort_s", "comfort_outside_iso_share",
+                    "event_worst_ppd_pct", "event_discomfort_s"):
+            assert len(m[key]) == 4 and all(v is not None for v in m[key]), (name, key)
+        assert all(5.0 <= v <= 100.0 for v in m["mean_ppd_pct"]), name  # PPD's range (ISO 7730: min 5 %)
+        assert all(0.0 <= v <= 1.0 for v in m["comfort_outside_iso_share"]), name
+        assert event[name]["event_worst_ppd_pct"] == m["event_worst_ppd_pct"], name
+    assert "## Comfort" in (study / "report.md").read_text()
+    assert (study / "figures" / "comfort_ppd.png").is_file()
 
 
 def test_bags_hold_every_step_in_both_readers(study: Path) -> None:
@@ -103,7 +126,7 @@ def test_report_rebuilds_identical_metrics_from_the_bags(study: Path, tmp_path: 
     copy = tmp_path / "copy"
     shutil.copytree(study, copy)
     (copy / "metrics.json").unlink()
-    result = _run("-m", "ev_climate_tools.report", *(str(copy / c) for c in CONTROLLERS), "--out", str(copy))
+    result = _run("-m", "ev_climate_tools.report", *(str(copy / c) for c in CONTROLLERS), "--out", str(copy), *WINDOW)
     assert result.returncode == 0, result.stderr
     assert (copy / "metrics.json").read_text() == (study / "metrics.json").read_text()
 
@@ -113,6 +136,7 @@ def test_report_rebuilds_identical_metrics_from_the_bags(study: Path, tmp_path: 
     (["--scenario", "/nonexistent/scenario.yaml"], "scenario.yaml"),
     (["--timeout", "-1"], "--timeout"),
     (["--tuning", "/nonexistent/tuning.yaml"], "tuning.yaml"),
+    (["--window", "1000"], "--window"),  # the default scenario ends 319 s after the door closes
 ])
 def test_bad_options_give_one_line_and_exit_2(tmp_path: Path, args: list[str], names: str) -> None:
     out = tmp_path / "out"
@@ -192,7 +216,7 @@ def test_in_process_graph_gives_the_same_results_as_processes(study: Path, tmp_p
     """Lockstep makes the graph deterministic: one executor or one process per node, same bags."""
     out = tmp_path / "in_process"
     result = _run("-m", "ev_climate_tools.case_study", "--scenario", str(study.parent / "short.yaml"),
-                  "--out", str(out), "--in-process")
+                  "--out", str(out), "--in-process", *WINDOW)
     assert result.returncode == 0, result.stderr[-3000:]
     in_process, processes = (json.loads((d / "metrics.json").read_text()) for d in (out, study))
     assert _without_wall_times(in_process) == _without_wall_times(processes)
@@ -207,18 +231,22 @@ def _without_wall_times(tree):
     return tree
 
 
-def _flushed_messages(tmp_path: Path, controller: str) -> int:
-    """Messages of the complete chunks a running recorder has flushed into the staged bag."""
+def _flushed_cabin_steps(tmp_path: Path, controller: str) -> int:
+    """Plant steps (``/plant/cabin`` messages) in the complete chunks a running recorder has flushed."""
     scratch = tmp_path / "probe"
     shutil.rmtree(scratch, ignore_errors=True)
     try:
-        return recover_bag(next(tmp_path.glob(f".out.partial-*/{controller}")), scratch)
+        recover_bag(next(tmp_path.glob(f".out.partial-*/{controller}")), scratch)
     except (StopIteration, BagError):  # not started yet
         return 0
+    with AnyReader([scratch]) as reader:
+        cabin = [c for c in reader.connections if c.topic == TOPICS["cabin"]]
+        return sum(1 for _ in reader.messages(connections=cabin)) if cabin else 0
 
 
 def test_ctrl_c_leaves_closed_readable_bags_and_no_metrics(tmp_path: Path) -> None:
-    scenario = write_scenario(tmp_path / "long.yaml", duration_s=2000.0, door_at_s=None)
+    # Long enough (>= 15 s wall even for the fastest controller) that the interrupt always cuts it.
+    scenario = write_scenario(tmp_path / "long.yaml", duration_s=20000.0, door_at_s=None)
     out = tmp_path / "out"
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     runner = subprocess.Popen([sys.executable, "-m", "ev_climate_tools.case_study", "--scenario", str(scenario),
@@ -226,8 +254,8 @@ def test_ctrl_c_leaves_closed_readable_bags_and_no_metrics(tmp_path: Path) -> No
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
         deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and _flushed_messages(tmp_path, "rule_based") <= 10:
-            time.sleep(0.2)  # until the run is under way: its recorder has flushed messages
+        while time.monotonic() < deadline and _flushed_cabin_steps(tmp_path, "rule_based") < 10:
+            time.sleep(0.2)  # until the run is under way: its recorder has flushed plant steps
         runner.send_signal(signal.SIGINT)
         _, stderr = runner.communicate(timeout=60)
     finally:
@@ -241,3 +269,9 @@ def test_ctrl_c_leaves_closed_readable_bags_and_no_metrics(tmp_path: Path) -> No
     with AnyReader([bag]) as reader:
         assert sum(1 for _ in reader.messages()) > 10
     assert not list(tmp_path.glob(".out.partial-*"))
+    # The report refuses the bag of the run cut short: one line naming it, nothing written.
+    report = _run("-m", "ev_climate_tools.report", str(bag), "--out", str(tmp_path / "report"), timeout=120)
+    assert report.returncode == 2, report.stderr[-2000:]
+    lines = report.stderr.strip().splitlines()
+    assert len(lines) == 1 and str(bag) in lines[0] and "run did not finish" in lines[0], report.stderr
+    assert not (tmp_path / "report").exists()

@@ -24,6 +24,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ev_climate_msgs.msg import CabinState, CoolantFlowCommand, CoolantState, SectionAirflowCommand
+from ev_climate_plant.limits import nominal_airflow
+from ev_climate_plant.loading import load_scenario, load_vehicle_params
 from ev_climate_plant.plant_node import PlantNode
 from ev_climate_ros.conversions import to_seconds, to_time
 from ev_climate_ros.isolation import isolated_context, isolated_environ, lease_domain_id
@@ -36,7 +38,8 @@ from scenarios import write_scenario
 GOOD_COOLANT = [0.10, 0.25]                # [kg/s] battery, cabin branch
 GOOD_AIRFLOW = [0.02, 0.02, 0.03, 0.03]    # [kg/s] sections 1..4, sums to the 0.10 kg/s blower
 SAFE_COOLANT = [0.05, 0.15]                # the plant's documented safe default [kg/s]
-SAFE_AIRFLOW = [0.03, 0.03, 0.02, 0.02]    # blower 0.10 kg/s x the nominal split 0.3/0.3/0.2/0.2
+# blower flow x the nominal split derived from the default vehicle (ev_climate_plant.air_distribution)
+SAFE_AIRFLOW = nominal_airflow(load_vehicle_params(), load_scenario()).tolist()
 FAST_TIMEOUT_S = 0.05                      # lockstep wait for commands [wall s]
 
 

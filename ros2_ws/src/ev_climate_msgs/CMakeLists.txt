@@ -14,6 +14,13 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/CoolantFlowCommand.msg"
   "msg/SectionAirflowCommand.msg"
   "msg/ControllerStatus.msg"
+  "msg/CabinSetpoint.msg"
+  "msg/PlantEvent.msg"
+  "srv/SetDoor.srv"
+  "srv/SetCabinSetpoint.srv"
+  "msg/EnergyState.msg"
+  "msg/PlannedStop.msg"
+  "msg/DoorSchedule.msg"
   DEPENDENCIES std_msgs
 )
 

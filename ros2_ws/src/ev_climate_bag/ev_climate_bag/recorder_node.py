@@ -32,9 +32,11 @@ from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
 
-from ev_climate_ros.runtime import subscription_without_qos_events
+from ev_climate_ros.runtime import ReadyAnnouncer, subscription_without_qos_events
+from ev_climate_ros.topics import TOPICS
 
 from .cli import command_line, refuse
 from .qos import adapt_to_offers, profile_to_dict
@@ -102,6 +104,10 @@ class Recorder(Node):
         # Keeps chunks reaching disk while traffic is sparse (crash safety).
         self._flush_timer = self.create_timer(
             max(0.05, flush_interval_s / 2), partial(self._writer.flush, only_if_due=True), clock=steady)
+        # Its own readiness is not part of the recording (the bag holds the graph's traffic).
+        ready = ReadyAnnouncer(self, 'ev_climate_bag').announce(True, f'recording into {self.bag_dir}')
+        self._ready_topic = TOPICS['diagnostics']
+        self._own_message = (len(serialize_message(ready)), ready)  # CDR padding bytes differ: compare decoded
 
     @property
     def bag_dir(self) -> Path:
@@ -151,11 +157,17 @@ class Recorder(Node):
                                f'{qos.reliability.short_key}/{qos.durability.short_key}')
 
     def _on_message(self, topic: str, data: bytes, info: dict[str, int]) -> None:
+        if len(data) == self._own_message[0] and self._is_own(topic, data):
+            return
         log_time = self.get_clock().now().nanoseconds
         publish_time = int(info.get('source_timestamp') or 0) or log_time
         with self._record_lock:
             if not self._stopped:
                 self._writer.write(topic, data, log_time, publish_time)
+
+    def _is_own(self, topic: str, data: bytes) -> bool:
+        own = self._own_message[1]
+        return topic == self._ready_topic and deserialize_message(data, type(own)) == own
 
     def counts(self) -> dict[str, int]:
         """Messages recorded so far, per topic."""
@@ -246,6 +258,19 @@ def _install_stop_handlers(stop: threading.Event) -> None:
     signal.signal(signal.SIGTERM, handler)
 
 
+def drain(executor: SingleThreadedExecutor, recorder: Recorder, quiet_s: float = 0.2) -> None:
+    """Take what the readers already hold (received, acknowledged, not yet written) before closing.
+
+    Spins until no message arrived for ``quiet_s`` of wall time [s].
+    """
+    last, quiet_since = sum(recorder.counts().values()), time.monotonic()
+    while time.monotonic() - quiet_since < quiet_s:
+        executor.spin_once(timeout_sec=0.02)
+        total = sum(recorder.counts().values())
+        if total != last:
+            last, quiet_since = total, time.monotonic()
+
+
 def run(args: argparse.Namespace, ros_args: list[str] | None = None) -> int:
     """Record until a signal, ``--duration`` or an external shutdown; returns exit code."""
     stop = threading.Event()
@@ -269,6 +294,7 @@ def run(args: argparse.Namespace, ros_args: list[str] | None = None) -> int:
             if deadline is not None and time.monotonic() >= deadline:
                 break
             executor.spin_once(timeout_sec=0.05)
+        drain(executor, recorder)
     except ExternalShutdownException:
         pass
     finally:

@@ -6,10 +6,23 @@ message's log time just before the message is published, so nodes running with
 ``use_sim_time`` follow the bag's time.  A recorded ``/clock`` topic is not
 republished while the player publishes its own clock (the two would interleave).
 
+Nothing is lost silently:
+
+* before playing, the player waits until every replayed topic has its expected readers
+  (``--expect-subscribers N``, default 1, for up to ``--wait-for-subscribers`` seconds); an
+  explicit expectation not met is an error (exit 1, nothing published), the default one a warning;
+* a topic published while it has no matched reader is warned about (once per topic);
+* ``--as-fast-as-possible`` publishes reliable topics keep-all: the writer never overwrites a
+  sample a reader has not received (it blocks instead, and a publish that times out waits for
+  the readers' acknowledgements and is retried once); a reader that keeps only its last N
+  messages can still overwrite ones it has not taken yet, so such readers are warned about;
+  the end of the replay reports per topic the messages published, the readers and whether all
+  were acknowledged (exit 1 if not).
+
 CLI::
 
     python -m ev_climate_bag.replay BAG [--rate R | --as-fast-as-possible]
-        [--topics T [T ...]] [--no-clock] [--wait-for-subscribers S]
+        [--topics T [T ...]] [--no-clock] [--wait-for-subscribers S] [--expect-subscribers N]
 """
 
 from __future__ import annotations
@@ -25,9 +38,10 @@ from typing import Iterable, Sequence
 import rclpy
 from rclpy.context import Context
 from rclpy.duration import Duration
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.publisher import Publisher
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from builtin_interfaces.msg import Time
 from rosgraph_msgs.msg import Clock
@@ -40,6 +54,8 @@ from .records import BagError, TopicInfo
 
 CLOCK_TOPIC = '/clock'
 DEFAULT_QOS_DEPTH = 1000
+#: Wall time an acknowledgement wait may take before the topic counts as not acknowledged [s].
+ACK_TIMEOUT_S = 10.0
 
 
 def publisher_qos(info: TopicInfo, depth: int) -> QoSProfile:
@@ -92,19 +108,24 @@ class Player(Node):
             raise BagError(f'rate {rate} must be > 0')
         self.bag = Path(bag)
         infos = select_topics(bag_topics(self.bag), topics, publish_clock)
+        self._totals = {name: info.message_count for name, info in infos.items()}
         super().__init__(node_name, context=context)
         self._rate_scale = float(rate)
         self._fast = as_fast_as_possible
         self._stop_event = threading.Event()
+        # Keep-all at full speed: a reliable writer then never drops a sample a reader lacks.
+        depth = 0 if as_fast_as_possible else qos_depth
         self._replay_pubs: dict[str, Publisher] = {
-            name: self.create_publisher(message_class(info.type), name,
-                                        publisher_qos(info, qos_depth))
+            name: self.create_publisher(message_class(info.type), name, publisher_qos(info, depth))
             for name, info in infos.items()}
         self._clock_pub = self.create_publisher(
             Clock, CLOCK_TOPIC, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         ) if publish_clock else None
         self._replay_counts = {name: 0 for name in self._replay_pubs}
         self.clock_count = 0
+        self.warnings: list[str] = []          # every warning given, in order
+        self.unacknowledged: set[str] = set()  # topics whose readers did not acknowledge in time
+        self._warned_unmatched: set[str] = set()
 
     @property
     def topics(self) -> list[str]:
@@ -119,10 +140,31 @@ class Player(Node):
         """Wait until every publisher has ``min_count`` matched subscriptions (or timeout)."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline and not self._stop_event.is_set():
-            if all(p.get_subscription_count() >= min_count for p in self._replay_pubs.values()):
+            if not self.short_of(min_count):
                 return True
             time.sleep(0.02)
-        return all(p.get_subscription_count() >= min_count for p in self._replay_pubs.values())
+        return not self.short_of(min_count)
+
+    def short_of(self, min_count: int) -> dict[str, int]:
+        """Topics with fewer than ``min_count`` matched readers -> their reader count."""
+        counts = {t: p.get_subscription_count() for t, p in self._replay_pubs.items()}
+        return {t: n for t, n in counts.items() if n < min_count}
+
+    def _warn(self, text: str) -> None:
+        self.warnings.append(text)
+        self.get_logger().warning(text)
+
+    def _warn_shallow_readers(self) -> None:
+        """At full speed a keep-last reader can overwrite samples it has not taken: say so."""
+        for topic in self._replay_pubs:
+            for info in self.get_subscriptions_info_by_topic(topic):
+                qos = info.qos_profile
+                if qos.history == HistoryPolicy.KEEP_LAST and qos.depth < self._total(topic):
+                    self._warn(f'{topic}: reader {info.node_name} keeps only its last {qos.depth} messages; '
+                               'at full speed a slow reader can overwrite some (use --rate)')
+
+    def _total(self, topic: str) -> int:
+        return self._totals.get(topic, 0)
 
     def stop(self) -> None:
         """Ask a running :meth:`play` to return after the current message."""
@@ -138,6 +180,8 @@ class Player(Node):
         start_wall = first_log = None
         last_clock = None
         published = 0
+        if self._fast:
+            self._warn_shallow_readers()
         for msg in read_bag(self.bag, topics=self.topics):
             if self._stop_event.is_set():
                 break
@@ -149,16 +193,36 @@ class Player(Node):
                 self._clock_pub.publish(clock_message(msg.log_time))
                 self.clock_count += 1
                 last_clock = msg.log_time
-            self._replay_pubs[msg.topic].publish(msg.data)
+            pub = self._replay_pubs[msg.topic]
+            if msg.topic not in self._warned_unmatched and pub.get_subscription_count() == 0:
+                self._warned_unmatched.add(msg.topic)
+                self._warn(f'{msg.topic}: publishing with no matched subscriber; these messages reach nobody')
+            try:
+                pub.publish(msg.data)
+            except _rclpy.RCLError:  # a full keep-all history timed out: let the readers catch up, once
+                self._wait_for_acks(ACK_TIMEOUT_S)
+                pub.publish(msg.data)
             self._replay_counts[msg.topic] += 1
             published += 1
-        self._wait_for_acks(ack_timeout_s)
+        self._wait_for_acks(max(ack_timeout_s, ACK_TIMEOUT_S if self._fast else 0.0))
         return published
 
     def _wait_for_acks(self, timeout_s: float) -> None:
-        """Let reliable readers acknowledge the tail before the caller tears down."""
-        for pub in self._replay_pubs.values():
-            pub.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
+        """Wait until every reader acknowledged what was published (the tail, or a window)."""
+        for topic, pub in self._replay_pubs.items():
+            if not pub.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9))):
+                if topic not in self.unacknowledged:
+                    self.unacknowledged.add(topic)
+                    self._warn(f'{topic}: not every reader acknowledged within {timeout_s:g} s')
+
+    def report(self) -> str:
+        """Per topic: messages published, matched readers now, acknowledged or not."""
+        lines = []
+        for topic, pub in self._replay_pubs.items():
+            state = 'NOT acknowledged' if topic in self.unacknowledged else 'acknowledged'
+            lines.append(f'  {topic}: {self._replay_counts[topic]} published, '
+                         f'{pub.get_subscription_count()} readers, {state}')
+        return '\n'.join(lines)
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
@@ -173,8 +237,11 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         help='publish without pacing')
     parser.add_argument('--topics', nargs='+', metavar='T', help='replay only these topics')
     parser.add_argument('--no-clock', action='store_true', help='do not publish /clock')
-    parser.add_argument('--wait-for-subscribers', type=float, default=1.0, metavar='S',
-                        help='wait up to S seconds for subscribers first (default 1)')
+    parser.add_argument('--wait-for-subscribers', type=float, default=10.0, metavar='S',
+                        help='wait up to S seconds for the expected subscribers first (default 10)')
+    parser.add_argument('--expect-subscribers', type=int, metavar='N',
+                        help='every replayed topic must have N matched subscribers before playing '
+                             '(else exit 1, nothing published); default: wait for 1, warn if missing')
     parser.add_argument('--qos-depth', type=int, default=DEFAULT_QOS_DEPTH,
                         help='publisher history depth (default %(default)s)')
     return parser.parse_args(argv)
@@ -185,6 +252,8 @@ def _check_args(args: argparse.Namespace) -> str | None:
         return f'--rate {args.rate} must be > 0'
     if args.wait_for_subscribers < 0:
         return f'--wait-for-subscribers {args.wait_for_subscribers} must be >= 0'
+    if args.expect_subscribers is not None and args.expect_subscribers < 0:
+        return f'--expect-subscribers {args.expect_subscribers} must be >= 0'
     if args.qos_depth < 1:
         return f'--qos-depth {args.qos_depth} must be >= 1'
     if not Path(args.bag).exists():
@@ -212,13 +281,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: player.stop())
     try:
-        player.wait_for_subscribers(args.wait_for_subscribers)
+        expected = 1 if args.expect_subscribers is None else args.expect_subscribers
+        if not player.wait_for_subscribers(args.wait_for_subscribers, expected):
+            short = ', '.join(f'{t} has {n}' for t, n in player.short_of(expected).items())
+            if args.expect_subscribers is not None:
+                print(f'replay: error: expected {expected} subscribers per topic after '
+                      f'{args.wait_for_subscribers:g} s, but {short}; nothing published', file=sys.stderr)
+                return 1
         count = player.play()
+        report = player.report()
     finally:
         player.destroy_node()
         context.try_shutdown()
-    print(f'replayed {count} messages from {args.bag}')
-    return 0
+    print(f'replayed {count} messages from {args.bag}:\n{report}')
+    return 1 if player.unacknowledged else 0
 
 
 if __name__ == '__main__':

@@ -5,6 +5,7 @@ from typing import Any, Optional
 
 import numpy as np
 
+from ev_climate_plant.door_schedule import announced_schedule
 from ev_climate_plant.simulator import PlantSimulator
 from ev_climate_ros.status import STATUS_FIELDS
 
@@ -15,18 +16,33 @@ RECORDED_FIELDS = tuple(f for f in STATUS_FIELDS if f not in ("controller", "lay
 
 
 def run_closed_loop(controller_name: str, vehicle: Any, scenario: Any,
-                    until_s: Optional[float] = None, **overrides: Any) -> dict[str, np.ndarray]:
+                    until_s: Optional[float] = None, record_plant: bool = False,
+                    **overrides: Any) -> dict[str, Any]:
     """Simulate ``scenario`` under a named controller.
 
     Returns arrays over the K plant steps: ``t`` [s] (step start), ``x`` (K+1, 12: states
     at the step starts plus the final one), ``u`` (K, 6) applied inputs [kg/s],
     ``door_open`` (K, 4), ``occupants`` (K, 4), and per layer ``<layer>_<field>`` for the
     fields in ``RECORDED_FIELDS`` (layer = upper, lower or rule).
+
+    ``record_plant`` (opt-in, for analyses that must match a recorded run) adds
+    ``plant_messages``: what the plant node publishes at t = 0 and after every step, as a list of
+    (CabinState, CoolantState, BatteryState, VehicleState, EnergyState) built by
+    ``ev_climate_ros.conversions``.
     """
     sim = PlantSimulator(vehicle, scenario)
     ctrl = make_controller(controller_name, vehicle, scenario, **overrides)
+    # The schedule the plant node publishes on /plan/door_schedule, from the same source.
+    ctrl.set_schedule(announced_schedule(scenario))
     t, xs, us, doors, occ = [], [sim.x.copy()], [], [], []
     status: dict[str, list] = {}
+    published: list[tuple] = []
+    if record_plant:
+        from ev_climate_ros.conversions import energy_message, plant_messages  # message types only when asked
+
+        def publish() -> None:
+            published.append((*plant_messages(sim), energy_message(sim)))
+        publish()
     while not sim.done and (until_s is None or sim.t_s < until_s - 1e-9):
         obs = sim.observation()
         u, statuses = ctrl.step(obs)
@@ -36,10 +52,14 @@ def run_closed_loop(controller_name: str, vehicle: Any, scenario: Any,
         xs.append(sim.x.copy())
         doors.append(obs.door_open)
         occ.append(obs.occupants)
+        if record_plant:
+            publish()
         for st in statuses:
             for f in RECORDED_FIELDS:
                 status.setdefault(f"{st.layer}_{f}", []).append(getattr(st, f))
     out = {"t": np.asarray(t), "x": np.asarray(xs), "u": np.asarray(us),
            "door_open": np.asarray(doors, bool), "occupants": np.asarray(occ, int)}
     out.update({k: np.asarray(v) for k, v in status.items()})
+    if record_plant:
+        out["plant_messages"] = published
     return out

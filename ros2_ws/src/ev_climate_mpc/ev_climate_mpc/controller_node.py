@@ -29,7 +29,7 @@ from pydantic import BaseModel
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from ev_climate_msgs.msg import ControllerStatus, CoolantFlowCommand, SectionAirflowCommand
+from ev_climate_msgs.msg import CabinSetpoint, ControllerStatus, CoolantFlowCommand, DoorSchedule, SectionAirflowCommand
 from ev_climate_plant.layouts import INPUT
 from ev_climate_plant.loading import load_scenario, load_vehicle_params
 from ev_climate_plant.validation import ConfigError, Expected, documented
@@ -37,11 +37,13 @@ from ev_climate_ros.conversions import (
     STATE_MESSAGE_TYPES, StepAssembler, airflow_command, coolant_command, observation_from_messages, stamp_ns,
 )
 from ev_climate_ros.runtime import (
-    NODE_PARAMETERS_CONFIG, PARAMETERS_SOURCE, ReadinessGate, declare_parameters, publisher_without_qos_events,
+    NODE_PARAMETERS_CONFIG, PARAMETERS_SOURCE, ReadinessGate, ReadyAnnouncer, declare_parameters,
+    publisher_without_qos_events,
     run_node, subscription_without_qos_events, without_parameter_services,
 )
+from ev_climate_ros.schedule_conversions import schedule_from_message
 from ev_climate_ros.status import LayerStatus
-from ev_climate_ros.topics import COMMAND_QOS, STATE_QOS, TOPICS
+from ev_climate_ros.topics import COMMAND_QOS, EVENT_QOS, STATE_QOS, TOPICS
 
 from .budget import BudgetedLayer
 from .plausibility import implausible
@@ -81,16 +83,17 @@ class ControllerNode(Node):
         super().__init__(node_name, **without_parameter_services(kwargs))
         params = declare_parameters(self, ControllerParameters)
         self.controller_name, self.layer_name = params.controller, params.layer
-        vehicle = load_vehicle_params(params.vehicle_file or None)
-        scenario = load_scenario(params.scenario_file or None)
-        try:
-            self.layer = make_layer(self.controller_name, self.layer_name, vehicle, scenario,
-                                    **load_tuning(params.tuning_file))
-        except ValueError as exc:
-            raise ConfigError(PARAMETERS_SOURCE, "layer", str(exc), "a layer of the controller") from None
-        # The rule and the fixed split need no solver: always inline.
-        self.stepper = (BudgetedLayer(self.layer, params.solve_budget_s, f"{node_name}_solver", self._over_budget)
-                        if params.solve_budget_s > 0 and hasattr(self.layer, "core") else self.layer)
+        self._vehicle = load_vehicle_params(params.vehicle_file or None)
+        self.scenario = load_scenario(params.scenario_file or None)
+        self._tuning = load_tuning(params.tuning_file)
+        self._budget_s = params.solve_budget_s
+        self._build_layer()
+        # The plant's set point (transient local: the one in force reaches a late joiner too).
+        subscription_without_qos_events(self, CabinSetpoint, TOPICS["setpoint"], self._on_setpoint, EVENT_QOS)
+        # The announced door schedule (latched), for the layers that use one (hierarchical_preview).
+        self._schedule = None
+        if hasattr(self.layer, "set_schedule"):
+            subscription_without_qos_events(self, DoorSchedule, TOPICS["door_schedule"], self._on_schedule, EVENT_QOS)
 
         self.assembler = StepAssembler()
         self.rejected_inputs = 0      # non-finite, implausible and stale state messages [-]
@@ -108,8 +111,38 @@ class ControllerNode(Node):
                         (("coolant", self.pub_coolant), ("airflow", self.pub_airflow)) if kind in outputs})
         self._readiness = ReadinessGate(lambda: all(p.get_subscription_count() >= n for p, n in readers.items()),
                                         params.startup_timeout_s)
+        self._ready = ReadyAnnouncer(self, "ev_climate_mpc")
+        self._ready.announce(False, "waiting for the readers of its commands")
         self._startup_timer = self.create_timer(0.01, self._listen_when_ready,
                                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _build_layer(self) -> None:
+        """The layer (and its budget wrapper) for ``self.scenario``."""
+        try:
+            self.layer = make_layer(self.controller_name, self.layer_name, self._vehicle, self.scenario, **self._tuning)
+        except ValueError as exc:
+            raise ConfigError(PARAMETERS_SOURCE, "layer", str(exc), "a layer of the controller") from None
+        # The rule and the fixed split need no solver: always inline.
+        self.stepper = (BudgetedLayer(self.layer, self._budget_s, f"{self.get_name()}_solver", self._over_budget)
+                        if self._budget_s > 0 and hasattr(self.layer, "core") else self.layer)
+
+    def _on_schedule(self, msg: DoorSchedule) -> None:
+        """Take the latest announced door schedule (kept across a rebuild on a new set point)."""
+        self._schedule = schedule_from_message(msg)
+        self.layer.set_schedule(self._schedule)
+
+    def _on_setpoint(self, msg: CabinSetpoint) -> None:
+        """Follow a new cabin set point: the layer is rebuilt on it (its warm start starts afresh)."""
+        if msg.cabin_c == self.scenario.setpoints.cabin_c:
+            return
+        setpoints = self.scenario.setpoints.model_copy(update={"cabin_c": float(msg.cabin_c)})
+        self.scenario = self.scenario.model_copy(update={"setpoints": setpoints})
+        if isinstance(self.stepper, BudgetedLayer):
+            self.stepper.close()
+        self._build_layer()
+        if self._schedule is not None:
+            self.layer.set_schedule(self._schedule)
+        self.get_logger().info(f"following the cabin set point {msg.cabin_c:g} degC")
 
     def _listen_when_ready(self) -> None:
         if not self._readiness.is_open():
@@ -120,6 +153,7 @@ class ControllerNode(Node):
         for kind, msg_type in STATE_MESSAGE_TYPES.items():
             subscription_without_qos_events(self, msg_type, TOPICS[kind], lambda m, kind=kind: self._on_state(kind, m),
                                             STATE_QOS)
+        self._ready.announce(True, f"{self.controller_name} {self.layer_name}: listening to the plant")
 
     def _over_budget(self, note: str) -> None:
         self.get_logger().warning(note, throttle_duration_sec=1.0)
@@ -188,7 +222,7 @@ class ControllerNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point: ``controller_node --ros-args -p controller:=hierarchical -p layer:=upper``."""
-    return run_node("controller_node", ControllerNode, args)
+    return run_node("controller_node", ControllerNode, args, parameters=ControllerParameters)
 
 
 if __name__ == "__main__":

@@ -53,11 +53,10 @@ class LowerLayer:
         self.ocp = LowerOcp(vehicle, scenario, params, options)
         self.activation = activation or Activation()
         pr = self.ocp.params
-        self.nominal = nominal_airflow(scenario)
+        self.nominal = nominal_airflow(vehicle, scenario)
         self.set_c = float(scenario.setpoints.cabin_c)
-        du = np.full(self.nominal.size, pr.du_max_share * self.ocp.total)
         self.core = PlanLayer(controller, "lower", self.ocp.solve_obs, ConstantTarget(self.nominal),
-                              pr.period_s, self.ocp.u_lb, self.ocp.u_ub, du, self.ocp.total)
+                              pr.period_s, self.ocp.u_lb, self.ocp.u_ub, self.ocp.du_max, self.ocp.total)
         self.mode = "idle"  # idle | active | returning
         self._closed_t: Optional[float] = None
         self._in_band_since: Optional[float] = None
@@ -114,8 +113,8 @@ class LowerLayer:
 class FixedSplit:
     """The single-layer MPC's air distribution: the nominal split all run long, no optimisation."""
 
-    def __init__(self, scenario: Any, controller: str) -> None:
-        self.nominal = nominal_airflow(scenario)
+    def __init__(self, vehicle: Any, scenario: Any, controller: str) -> None:
+        self.nominal = nominal_airflow(vehicle, scenario)
         self.controller = controller
 
     def step(self, obs: Observation) -> tuple[np.ndarray, LayerStatus]:

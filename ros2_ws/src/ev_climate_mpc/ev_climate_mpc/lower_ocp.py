@@ -3,12 +3,15 @@
 min  sum_k sum_i alpha_i (T_s,i(k) - T_set,c)^2 + beta ||du(k) / m_total||^2 + slack penalty
 s.t. x_L(k+1) = f_open(x_L(k), u(k), d_L)       (SectionModel.step_function, RK4)
      sum_i m_a,i(k) = m_total                    (blower flow, fixed by the HVAC)
-     share_min m_total <= m_a,i(k) <= share_max m_total,  |du(k)| <= du_max
+     m_a,min,i <= m_a,i(k) <= m_a,max,i,  |du(k)| <= du_max,i   (the hardware limits of
+                                 ev_climate_plant.limits, the same for every controller)
      T_s,i(k) >= T_min (soft: slack with heavy L1 + L2 penalty)
 
 The total inflow air is fixed by the HVAC and equal for every controller; only its split
 changes. This keeps the comparison with the baselines fair (no controller buys comfort with
-more blower air). x_L = [t_s1..t_s4, t_ha, t_cb], u = [m_a1..m_a4] [kg/s].
+more blower air). x_L = [t_s1..t_s4, t_i1..t_i4, t_ha, t_cb] (``layouts.SECTION_STATE``: section
+air, section interior, heated air, shell; the cost and the soft bounds address the section air
+by name), u = [m_a1..m_a4] [kg/s].
 d_L: t_amb, speed, tc2 (held at its measurement), q_occ1..4, q_sol, door_open1..4 and
 door_spill1..4 held over the horizon while a door is open: the controller does not know when
 the door will close. beta is normalised by m_total so it is independent of the blower flow.
@@ -22,7 +25,7 @@ import numpy as np
 from pydantic import BeforeValidator, Field
 
 from ev_climate_plant.layouts import N_SECTIONS, SECTION_DISTURBANCE, SECTION_STATE
-from ev_climate_plant.limits import airflow_share_bounds, solar_heat_w
+from ev_climate_plant.limits import airflow_rate_limit, section_airflow_limits, solar_heat_w
 from ev_climate_plant.observation import Observation
 from ev_climate_plant.physics.models import SectionModel, section_state
 from ev_climate_plant.validation import Expected
@@ -48,14 +51,12 @@ class LowerParams(Parameters):
         alpha: per-section weights alpha_1..4 [-]; the paper's conclusion suggests a larger
             alpha_1 to protect the driver.
         beta: weight of the normalised rate penalty (du / m_total)^2 [-].
-        share_min, share_max: per-section bounds as fractions of the total air [-]; the
-            sections share the whole blower flow, so share_min <= 1/4 <= share_max.
-        du_max_share: rate bound per period as a fraction of the total air [-].
         t_min_c: soft minimum section temperature [degC] (paper: state constraints that
             prevent large drops).
         slack_l1, slack_l2: soft-bound penalty weights [1/K, 1/K^2].
         substeps: RK4 substeps per period [-]; the fastest section-model mode has a
-            ~7 s time constant, one 2 s RK4 step is stable and accurate.
+            ~3 s time constant (section air with a door open, measured from the Jacobian),
+            one 2 s RK4 step is stable (h / tau ~0.65 < 2.8) and accurate.
     """
 
     period_s: float = Field(2.0, gt=0)
@@ -64,9 +65,6 @@ class LowerParams(Parameters):
                      Expected("finite numbers >= 0")] = Field(
         [1.0] * N_SECTIONS, min_length=N_SECTIONS, max_length=N_SECTIONS)
     beta: float = Field(10.0, ge=0)
-    share_min: float = Field(0.1, ge=0, le=1 / N_SECTIONS)
-    share_max: float = Field(0.55, ge=1 / N_SECTIONS, le=1)
-    du_max_share: float = Field(0.1, gt=0, le=1)
     t_min_c: float = 15.0
     slack_l1: float = Field(1e2, ge=0)
     slack_l2: float = Field(1e2, ge=0)
@@ -119,8 +117,10 @@ class LowerOcp:
         self.params = params or LowerParams()
         pr = self.params
         self.total = float(scenario.blower_flow_kg_s)
-        self.u_lb, self.u_ub = airflow_share_bounds(vehicle, scenario, pr.share_min, pr.share_max)
-        du = np.full(N_SECTIONS, pr.du_max_share * self.total)
+        # Bounds and rate bound are hardware (vents, comfort limit, flap stroke), not tuning.
+        self.u_lb, self.u_ub = section_airflow_limits(vehicle, scenario)
+        self.du_max = airflow_rate_limit(vehicle, scenario) * pr.period_s
+        du = self.du_max
         step = SectionModel(vehicle).step_function(pr.period_s, pr.substeps)
         spec = OcpSpec(step=step, horizon=pr.horizon,
                        stage_residual=lower_stage_residual(pr.alpha, pr.beta, self.total),

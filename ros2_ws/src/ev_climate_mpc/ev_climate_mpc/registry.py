@@ -15,6 +15,7 @@ from typing import Any, Optional, Union
 
 import numpy as np
 
+from ev_climate_plant.door_schedule import DoorSchedule
 from ev_climate_plant.observation import Observation
 from ev_climate_ros.status import LayerStatus
 
@@ -22,19 +23,21 @@ from .lower_layer import Activation, FixedSplit, LowerLayer
 from .lower_ocp import LowerParams
 from .ocp.spec import SolverOptions
 from .parameters import Parameters
+from .preview import PreviewLower, PreviewParams, PreviewUpper
 from .rule_based import RuleBased, RuleParams
 from .upper_layer import UpperLayer
-from .upper_ocp import UpperParams
+from .upper_ocp import UPPER_SOLVER, UpperParams
 
 #: Controller name -> its layers (one ROS node each).
 CONTROLLER_LAYERS: dict[str, tuple[str, ...]] = {
     "hierarchical": ("upper", "lower"),
     "single_layer": ("upper", "lower"),   # its lower layer is the fixed nominal split
     "rule_based": ("rule",),
+    "hierarchical_preview": ("upper", "lower"),   # hierarchical + the announced door schedule
 }
 #: Every layer name.
 LAYERS: tuple[str, ...] = ("upper", "lower", "rule")
-_OVERRIDES = {"upper", "lower", "rule", "activation", "solver", "upper_solver", "lower_solver"}
+_OVERRIDES = {"upper", "lower", "rule", "activation", "preview", "solver", "upper_solver", "lower_solver"}
 
 Layer = Union[UpperLayer, LowerLayer, FixedSplit, RuleBased]
 
@@ -55,6 +58,12 @@ class Controller:
         air, st_lo = self.lower.step(obs)
         return np.concatenate([coolant, air]), [st_up, st_lo]
 
+    def set_schedule(self, schedule: Optional[DoorSchedule]) -> None:
+        """Give the announced door schedule to the layers that use one (the preview's)."""
+        for layer in (self.upper, self.lower, self.rule):
+            if hasattr(layer, "set_schedule"):
+                layer.set_schedule(schedule)
+
 
 def make_layer(name: str, layer: str, vehicle: Any, scenario: Any, **overrides: Any) -> Layer:
     """Build one layer of controller ``name``; overrides as for :func:`make_controller`."""
@@ -69,14 +78,20 @@ def make_layer(name: str, layer: str, vehicle: Any, scenario: Any, **overrides: 
     solver = _params(SolverOptions, overrides.get("solver"))
     if layer == "rule":
         return RuleBased(vehicle, scenario, rule)
-    if layer == "upper":
-        return UpperLayer(vehicle, scenario, _params(UpperParams, overrides.get("upper")),
-                          _params(solver, overrides.get("upper_solver")), rule, controller=name)
+    preview = ({"preview": _params(PreviewParams, overrides.get("preview"))}
+               if name == "hierarchical_preview" else {})
+    if layer == "upper":  # the layer's measured solver defaults, then the overrides
+        upper_solver = _params(_params(UPPER_SOLVER, overrides.get("solver")),
+                               overrides.get("upper_solver"))
+        return (PreviewUpper if preview else UpperLayer)(
+            vehicle, scenario, _params(UpperParams, overrides.get("upper")), upper_solver, rule,
+            controller=name, **preview)
     if name == "single_layer":
-        return FixedSplit(scenario, name)
-    return LowerLayer(vehicle, scenario, _params(LowerParams, overrides.get("lower")),
-                      _params(solver, overrides.get("lower_solver")),
-                      _params(Activation, overrides.get("activation")), controller=name)
+        return FixedSplit(vehicle, scenario, name)
+    return (PreviewLower if preview else LowerLayer)(
+        vehicle, scenario, _params(LowerParams, overrides.get("lower")),
+        _params(solver, overrides.get("lower_solver")),
+        _params(Activation, overrides.get("activation")), controller=name, **preview)
 
 
 def make_controller(name: str, vehicle: Any, scenario: Any, **overrides: Any) -> Controller:
@@ -85,7 +100,8 @@ def make_controller(name: str, vehicle: Any, scenario: Any, **overrides: Any) ->
     Overrides (all optional): ``upper`` (UpperParams or dict of its fields), ``lower``
     (LowerParams or dict), ``rule`` (RuleParams or dict), ``activation`` (Activation or
     dict), ``solver`` (SolverOptions or dict, both MPC layers), ``upper_solver`` /
-    ``lower_solver`` (per layer, take precedence).
+    ``lower_solver`` (per layer, take precedence), ``preview`` (PreviewParams or dict;
+    ``hierarchical_preview`` only, its schedule then comes through ``Controller.set_schedule``).
     """
     if name not in CONTROLLER_LAYERS:
         raise ValueError(f"unknown controller '{name}' (expected one of {tuple(CONTROLLER_LAYERS)})")

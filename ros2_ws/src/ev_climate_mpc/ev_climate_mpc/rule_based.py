@@ -1,11 +1,33 @@
-"""Rule-based baseline, eq. (6) of the paper (no ROS imports).
+"""Rule-based baseline: eq. (6) of the paper plus what a production climate controller has
+(no ROS imports).
 
-Coolant: battery first (m_b > m_c) while T_bat < T_bound,min, then cabin first (m_b <= m_c).
-A hysteresis band keeps the rule from chattering around the bound.
-Air: the nominal fixed split until a new passenger boards (the occupants of a section
-increase), then an extra share of the (fixed) total air goes to that section for a hold time.
-Outputs are slew-rate limited like the MPC commands, so every controller obeys the same
-actuator rate limits.
+Coolant priority, eq. (6): battery first (m_b > m_c) while T_bat < T_bound,min, then cabin
+first (m_b <= m_c); a hysteresis band keeps the rule from chattering around the bound.
+
+Cabin thermostat: eq. (6) fixes only which branch gets more coolant, so on its own the cabin
+branch has no cabin feedback (the old rule sat at 25.8 degC before the door opened and its
+"overshoot" was that offset). A PI on the mean cabin temperature (the capacity-weighted T_cab
+the upper MPC tracks) sets the cabin-branch flow m_c in [0, high flow]; eq. (6) then decides
+the battery branch:
+
+- battery first: m_b = min(high flow, pump max - m_c): the battery gets its high flow, so
+  m_b > m_c, whenever the pump can serve both;
+- cabin first:   m_b = min(low flow, m_c), so m_b <= m_c.
+
+Battery first may last the whole run (a cold pack that warms slowly behind the battery
+heating limit). A production controller does not let the cabin sit cold for the battery
+(comfort and windscreen demist come before battery conditioning while the car is occupied),
+so the thermostat's demand is served first and the battery branch takes what the pump has
+left: eq. (6)'s m_b > m_c gives way only while the cabin demands more than half the pump
+flow (warm-up, deep cold), never once the cabin is at its set point. The PI uses
+conditional integration (no integration while its output is saturated), so the cold start
+does not wind it up.
+
+Air: the nominal split until a new passenger boards (the occupants of a section increase),
+then an extra share of the (fixed) total air goes to that section for a hold time (the paper:
+"each section is heated differently ..., providing additional heat to the passenger's
+specific section"). Outputs obey the same actuator bounds and rate limits as the MPC commands
+(``ev_climate_plant.limits``).
 """
 from __future__ import annotations
 
@@ -14,15 +36,19 @@ from typing import Any, Optional
 import numpy as np
 from pydantic import Field
 
-from ev_climate_plant.layouts import INPUT, N_SECTIONS
-from ev_climate_plant.limits import coolant_bounds, nominal_airflow, rate_limited, section_airflow_bounds
+from ev_climate_plant.layouts import INPUT, LUMPED_STATE, N_SECTIONS
+from ev_climate_plant.limits import (
+    airflow_rate_limit, coolant_bounds, nominal_airflow, nominal_split, rate_limited, section_airflow_limits,
+)
 from ev_climate_plant.observation import Observation
+from ev_climate_plant.physics.models import lumped_state
 from ev_climate_ros.status import RULE, LayerStatus
 
 from .parameters import Parameters
 from .plausibility import finite_observation
 
 _COOLANT, _AIRFLOW = INPUT.slice("coolant"), INPUT.slice("airflow")
+_T_CAB = LUMPED_STATE.index("t_cab")
 
 
 class RuleParams(Parameters):
@@ -32,46 +58,83 @@ class RuleParams(Parameters):
         t_bound_min_c: T_bound,min, battery temperature that ends battery priority [degC];
             15 degC is the low end of the usual 15-35 degC Li-ion window.
         hysteresis_k: battery priority resumes below T_bound,min - hysteresis [K].
-        high_flow_kg_s: flow of the prioritised branch [kg/s] (0.25 of the 0.3 max).
-        low_flow_kg_s: flow of the other branch [kg/s]; 0.25 + 0.1 stays below the 0.4 pump max.
+        high_flow_kg_s: flow of the battery branch while it has priority, and the ceiling of
+            the thermostat's cabin flow [kg/s] (0.25 of the 0.3 max).
+        low_flow_kg_s: battery-branch flow while the cabin has priority [kg/s] (never above
+            m_c, eq. 6); 0.25 + 0.1 stays below the 0.4 pump max.
+        thermostat_gain_kg_s_k: PI proportional gain, cabin flow per K of cabin error
+            [kg/s/K]; 0.1 spans the 0-0.25 kg/s range over a 2.5 K proportional band.
+        thermostat_reset_s: PI integral (reset) time [s], of the order of the cabin air's
+            response to a heat step. Measured from a cabin 3 K warm (test_rule_based): 0.1 /
+            150 s enters the +-0.5 K band after 83 s and undershoots to -0.4 K; 0.05 / 300 s
+            undershot to -0.53 K and took 925 s.
         boost_share: extra share of the total air for a boarding passenger's section [-].
         boost_hold_s: how long the boost lasts after boarding [s].
         coolant_slew_kg_s2: coolant flow rate limit [kg/s per s]; equals the upper MPC's
             default du bound (0.25 x 0.3 kg/s per 10 s).
-        air_slew_kg_s2: airflow rate limit [kg/s per s]; equals the lower MPC's default
-            (0.1 x total per 2 s with 0.1 kg/s total).
     """
 
     t_bound_min_c: float = 15.0
     hysteresis_k: float = Field(0.5, ge=0)
     high_flow_kg_s: float = Field(0.25, ge=0)
     low_flow_kg_s: float = Field(0.10, ge=0)
+    thermostat_gain_kg_s_k: float = Field(0.1, gt=0, le=10)
+    thermostat_reset_s: float = Field(150.0, gt=0, le=1e5)
     boost_share: float = Field(0.15, ge=0, le=1)
     boost_hold_s: float = Field(300.0, ge=0)
     coolant_slew_kg_s2: float = Field(0.0075, gt=0)
-    air_slew_kg_s2: float = Field(0.005, gt=0)
 
 
 class CoolantRule:
-    """Eq. (6) with hysteresis: returns [m_b, m_c] targets [kg/s]."""
+    """Eq. (6) with hysteresis: which branch has priority, and its fixed targets [kg/s].
+
+    Also the upper MPC layer's safe rule (no cabin feedback there: a fallback serves a few
+    periods, the thermostat is the baseline's own loop).
+    """
 
     def __init__(self, params: RuleParams) -> None:
         self.params = params
         self.battery_first = True
 
-    def target(self, t_bat_c: float) -> np.ndarray:
-        """Target flows for the measured battery temperature [degC]."""
+    def update(self, t_bat_c: float) -> bool:
+        """Battery priority for the measured battery temperature [degC]."""
         pr = self.params
         if self.battery_first and t_bat_c >= pr.t_bound_min_c:
             self.battery_first = False
         elif not self.battery_first and t_bat_c < pr.t_bound_min_c - pr.hysteresis_k:
             self.battery_first = True
-        hi, lo = pr.high_flow_kg_s, pr.low_flow_kg_s
-        return np.array([hi, lo]) if self.battery_first else np.array([lo, hi])
+        return self.battery_first
+
+    def target(self, t_bat_c: float) -> np.ndarray:
+        """Target flows [m_b, m_c] for the measured battery temperature [degC] [kg/s]."""
+        hi, lo = self.params.high_flow_kg_s, self.params.low_flow_kg_s
+        return np.array([hi, lo]) if self.update(t_bat_c) else np.array([lo, hi])
 
     def target_for(self, obs: Observation) -> np.ndarray:
         """Target flows for an observation (the upper layer's safe rule) [kg/s]."""
         return self.target(obs.state("t_bat"))
+
+
+class CabinThermostat:
+    """PI on the mean cabin temperature -> cabin-branch flow m_c; eq. (6) then sets m_b."""
+
+    def __init__(self, params: RuleParams, set_c: float, pump_max_kg_s: float) -> None:
+        self.params, self.set_c, self.pump_max = params, float(set_c), float(pump_max_kg_s)
+        self.integral = 0.0  # integral part of the demanded m_c [kg/s]
+        self.ceiling = min(params.high_flow_kg_s, self.pump_max)  # largest m_c [kg/s]
+
+    def target(self, t_cab_c: float, battery_first: bool, dt_s: float) -> np.ndarray:
+        """Target flows [m_b, m_c] [kg/s] for the mean cabin temperature [degC] after dt_s [s]."""
+        pr = self.params
+        error = self.set_c - t_cab_c
+        demand = pr.thermostat_gain_kg_s_k * error + self.integral
+        if 0.0 < demand < self.ceiling:  # conditional integration: no wind-up while saturated
+            self.integral += pr.thermostat_gain_kg_s_k * error * dt_s / pr.thermostat_reset_s
+        self.integral = float(np.clip(self.integral, 0.0, self.ceiling))
+        m_c = float(np.clip(demand, 0.0, self.ceiling))
+        if battery_first:   # the battery takes its high flow, or what the pump has left
+            return np.array([max(0.0, min(pr.high_flow_kg_s, self.pump_max - m_c)), m_c])
+        return np.array([min(pr.low_flow_kg_s, m_c), m_c])   # eq. (6): m_b <= m_c
 
 
 class RuleBased:
@@ -81,14 +144,23 @@ class RuleBased:
         self.params = params or RuleParams()
         self.vehicle, self.scenario = vehicle, scenario
         self.total = float(scenario.blower_flow_kg_s)
-        self.nominal = nominal_airflow(scenario)
-        self.c_lb, self.c_ub, _ = coolant_bounds(vehicle)
-        self.a_lb, self.a_ub = section_airflow_bounds(vehicle)
+        self.split = nominal_split(vehicle, scenario)
+        self.nominal = nominal_airflow(vehicle, scenario)
+        self.c_lb, self.c_ub, pump_max = coolant_bounds(vehicle)
+        self.a_lb, self.a_ub = section_airflow_limits(vehicle, scenario)
+        self.a_rate = airflow_rate_limit(vehicle, scenario)
         self.coolant = CoolantRule(self.params)
+        self.thermostat = CabinThermostat(self.params, scenario.setpoints.cabin_c, pump_max)
         self._occupants: Optional[np.ndarray] = None
         self._boost_until = np.full(N_SECTIONS, -np.inf)
         self._last: Optional[np.ndarray] = None
         self.rejected = 0
+
+    def coolant_target(self, obs: Observation) -> np.ndarray:
+        """Eq. (6)'s priority with the cabin thermostat on the cabin branch [m_b, m_c] [kg/s]."""
+        battery_first = self.coolant.update(obs.state("t_bat"))
+        t_cab = float(lumped_state(obs.x, self.vehicle)[_T_CAB])
+        return self.thermostat.target(t_cab, battery_first, float(self.scenario.step_s))
 
     def air_target(self, obs: Observation) -> np.ndarray:
         """Nominal split plus the boost of sections whose occupants increased [kg/s]."""
@@ -100,11 +172,10 @@ class RuleBased:
         boosted = obs.t_s < self._boost_until
         if not boosted.any():
             return self.nominal.copy()
-        share = np.asarray(self.scenario.nominal_split, float)
         extra = self.params.boost_share * boosted / boosted.sum()
         # The boost is taken from the other sections in proportion to their nominal share.
-        others = share * ~boosted
-        share = share + extra - self.params.boost_share * others / max(others.sum(), 1e-12)
+        others = self.split * ~boosted
+        share = self.split + extra - self.params.boost_share * others / max(others.sum(), 1e-12)
         return self.total * np.clip(share, 0.0, 1.0)
 
     def step(self, obs: Observation) -> tuple[np.ndarray, LayerStatus]:
@@ -115,10 +186,9 @@ class RuleBased:
             u = self._last if self._last is not None else np.concatenate([[0, 0], self.nominal])
             return u.copy(), self._status()
         prev = np.asarray(obs.u_applied, float)
-        pr = self.params
-        m = rate_limited(self.coolant.target_for(obs), prev[_COOLANT],
-                         np.full(2, pr.coolant_slew_kg_s2 * dt), self.c_lb, self.c_ub)
-        a = rate_limited(self.air_target(obs), prev[_AIRFLOW], np.full(N_SECTIONS, pr.air_slew_kg_s2 * dt),
+        m = rate_limited(self.coolant_target(obs), prev[_COOLANT],
+                         np.full(2, self.params.coolant_slew_kg_s2 * dt), self.c_lb, self.c_ub)
+        a = rate_limited(self.air_target(obs), prev[_AIRFLOW], self.a_rate * dt,
                          self.a_lb, self.a_ub, self.total)
         self._last = np.concatenate([m, a])
         return self._last.copy(), self._status()

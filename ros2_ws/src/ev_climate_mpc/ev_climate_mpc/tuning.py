@@ -1,15 +1,18 @@
 """Controller tuning from a YAML file: validated overrides of the layers' parameter models.
 
-A tuning file has up to four sections, each overriding fields of one model::
+A tuning file has up to five sections, each overriding fields of one model::
 
     upper: {alpha: 0.7, horizon: 40}          # UpperParams (eq. 4)
     lower: {alpha: [4.0, 1.0, 1.0, 1.0]}      # LowerParams (eq. 5): favour the driver (paper, sec. V)
     activation: {band_k: 0.3}                 # Activation: when the lower layer hands back
-    rule: {t_bound_min_c: 10.0}               # RuleParams (eq. 6)
+    rule: {t_bound_min_c: 10.0}               # RuleParams (eq. 6 + cabin thermostat)
+    preview: {preheat_k: 0.5}                 # PreviewParams (hierarchical_preview only)
 
 Each field's allowed range is declared on its model (e.g. ``upper.alpha`` in [0, 1],
-``lower.share_min`` <= 1/4 <= ``lower.share_max``); a mistake is one ``ConfigError`` line
-naming the field and the allowed values (``ev_climate_plant.validation``).
+``rule.thermostat_reset_s`` > 0); a mistake is one ``ConfigError`` line naming the field and
+the allowed values (``ev_climate_plant.validation``). The airflow bounds and rate limit are
+hardware (vehicle file, ``ev_climate_plant.limits``), the same for every controller, and not
+tunable here.
 """
 from __future__ import annotations
 
@@ -21,6 +24,7 @@ from ev_climate_plant.validation import STRICT_MODEL_CONFIG, read_yaml_mapping, 
 
 from .lower_layer import Activation
 from .lower_ocp import LowerParams
+from .preview import PreviewParams
 from .rule_based import RuleParams
 from .upper_ocp import UpperParams
 
@@ -34,6 +38,7 @@ class Tuning(BaseModel):
     lower: LowerParams = LowerParams()
     activation: Activation = Activation()
     rule: RuleParams = RuleParams()
+    preview: PreviewParams = PreviewParams()
 
 
 def load_tuning(path: str | None) -> dict[str, dict[str, Any]]:

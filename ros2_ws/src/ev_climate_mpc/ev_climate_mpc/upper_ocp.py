@@ -7,10 +7,14 @@ s.t. x_H(k+1) = f(x_H(k), u(k), d_H)       (LumpedModel.step_function, RK4)
      u_min <= u(k) <= u_max,  du_min <= u(k) - u(k-1) <= du_max,  u(-1) = last applied,
      m_b + m_c <= pump maximum (the plant's physical limit, ev_climate_plant.limits.clamp_input).
 
-x_H in ``layouts.LUMPED_STATE`` order (coolant, heated air, lumped cabin, body, battery, SOC),
+x_H in ``layouts.LUMPED_STATE`` order (coolant, heated air, lumped cabin air, lumped interior,
+shell, battery, SOC),
 u = [m_b, m_c] [kg/s], d_H in ``layouts.LUMPED_DISTURBANCE`` order, held over the horizon.
-The rho term is not in the paper: a small rate penalty that keeps the QP well posed when a
-flow has no effect on the cost (assumption; rho = 0 gives eq. 4 exactly).
+The rho term is not in the paper: a rate penalty on the valve moves (rho = 0 gives eq. 4
+exactly). Without it the split between m_b and m_c is nearly free whenever the heater, not
+the valve, limits the heat (one branch's gain is the other's loss), and the solution flips
+between the rate bounds every period: the valve reversed ~100 (m_b) / ~150 (m_c) times in
+the default run at rho = 0.01. Shared by hierarchical and single_layer (the same layer).
 """
 from __future__ import annotations
 
@@ -34,6 +38,17 @@ from .parameters import Parameters, not_below
 #: The states of x_H with soft bounds and cost terms, in the order of the cost parameters.
 SOFT_STATES = ("t_cab", "t_bat")
 
+#: The layer's solver defaults, measured on 20 recorded upper QPs (HPIPM called directly,
+#: generic BLASFEO of the casadi wheel, partial condensing): interior-point iterations /
+#: largest error of the first control against the tight solution / closed-loop cost of the
+#: bench against plain IPOPT: ``balance`` 1e-4 (the lower layer's setting) 9.4 / 9e-4 /
+#: -0.08 %, ``robust`` 1e-5 10.6 / 7e-5 / -0.08 %, ``robust`` 1e-6 11.5 / 4e-6 / +0.32 % (the
+#: exact real-time iteration, tight QPs on either interface: +0.31 %; the closed-loop cost
+#: moves by a few tenths of a percent with the QP's inexactness). ``robust`` 1e-5: accurate
+#: to 1e-4 at one iteration (~60 us) more than the loosest setting. LQ Riccati: Cholesky was
+#: ~10 % faster on the upper QPs but failed on 9 of 43 lower ones at 1e-6.
+UPPER_SOLVER = SolverOptions(hpipm_mode="robust", qp_tol=1e-5, ric_alg="lq")
+
 
 class UpperParams(Parameters):
     """Tuning of the upper layer (defaults are assumptions unless a source is given).
@@ -46,11 +61,19 @@ class UpperParams(Parameters):
         cabin_min_c, cabin_max_c: soft bounds on T_cab [degC]; the upper one limits overshoot.
         battery_min_c, battery_max_c: soft bounds on T_bat [degC].
         du_max_frac: rate bound per period as a fraction of each flow's range [-].
-        rho: weight of the normalised rate penalty [1/K^2 equivalent].
+        rho: weight of the normalised rate penalty rho (du / u_range)^2 [K^2 per unit
+            range^2]: the valve-chatter knob. Decade sweep on the pure closed loop (default
+            case study, -7 degC, issue 12): rho = 0.01 -> 100 cut the valve reversals of
+            m_b / m_c 177 / 67 -> 72 / 27, the total variation 13.8 / 4.2 -> 1.8 / 1.0 kg/s
+            and the period-to-period flips after warm-up 123 / 49 -> 28 / 6, with the same
+            tracking (T_cab 23.05 -> 23.11 degC before the door, RMS error 1500 s..door
+            0.95 K both). 1e3 was calmer still but left the cabin 0.44 K warm before the
+            door and 0.5 K over after it, 1e4 1.15 K over: tracking lost. 100 is the largest
+            decade that keeps the tracking; chosen for the valve, not for a door metric.
         slack_l1, slack_l2: soft-bound penalty weights [1/K, 1/K^2].
         max_substep_s: longest RK4 substep inside one period [s]; the fastest lumped-model
-            mode has a ~2.4 s time constant (coolant loop, measured from the Jacobian), RK4
-            is stable below ~2.8 tau, 2.5 s leaves margin for higher flows.
+            mode has a ~2.1 s time constant (coolant loop, measured from the Jacobian; 1.7 s
+            at full pump flow), RK4 is stable below ~2.8 tau, so 2.5 s is stable at every flow.
     """
 
     period_s: float = Field(10.0, gt=0)
@@ -63,7 +86,7 @@ class UpperParams(Parameters):
     battery_max_c: Annotated[float, AfterValidator(not_below("battery_min_c")),
                              Expected("a finite number >= battery_min_c")] = Field(40.0, validate_default=True)
     du_max_frac: float = Field(0.25, gt=0, le=1)
-    rho: float = Field(1e-2, ge=0)
+    rho: float = Field(1e2, ge=0)
     slack_l1: float = Field(1e3, ge=0)
     slack_l2: float = Field(1e3, ge=0)
     max_substep_s: float = Field(2.5, gt=0)
@@ -116,7 +139,7 @@ class UpperOcp:
                        n_cost_params=2, soft_idx=tuple(LUMPED_STATE.indices(SOFT_STATES)),
                        u_lb=self.u_lb, u_ub=self.u_ub, du_lb=-du, du_ub=du, slack_l1=pr.slack_l1,
                        slack_l2=pr.slack_l2, input_sum=True)
-        self.ocp = make_ocp(spec, options)
+        self.ocp = make_ocp(spec, options or UPPER_SOLVER)
         self.ocp.set_input_sum_bounds(0.0, self.pump_max)
 
     def solve_obs(self, obs: Observation, u_prev: np.ndarray) -> SolveResult:
@@ -125,11 +148,14 @@ class UpperOcp:
         d = upper_disturbance(obs, self.vehicle, self.scenario)
         return self.solve(x0, u_prev, d)
 
-    def solve(self, x0: np.ndarray, u_prev: np.ndarray, d: np.ndarray) -> SolveResult:
-        """Solve from lumped state ``x0`` with disturbances ``d`` held over the horizon."""
+    def solve(self, x0: np.ndarray, u_prev: np.ndarray, d: np.ndarray,
+              cabin_c: float | None = None) -> SolveResult:
+        """Solve from lumped state ``x0`` with disturbances ``d`` held over the horizon;
+        ``cabin_c`` replaces T_set,c as the cabin reference [degC] (the preview's pre-heat)."""
         pr, sp = self.params, self.scenario.setpoints
         u_prev = np.clip(np.asarray(u_prev, float), self.u_lb, self.u_ub)
-        p = self.ocp.params(x0, u_prev, d, [sp.cabin_c, sp.battery_c],
+        ref_c = sp.cabin_c if cabin_c is None else cabin_c
+        p = self.ocp.params(x0, u_prev, d, [ref_c, sp.battery_c],
                             [pr.cabin_min_c, pr.battery_min_c],
                             [pr.cabin_max_c, pr.battery_max_c])
         return self.ocp.solve(p, x0, u_prev)

@@ -16,7 +16,7 @@ def short_scenario(duration_s: float = 200.0, door: bool = True) -> Scenario:
         duration_s=duration_s,
         door_events=[dict(time_s=DOOR_OPEN_S, duration_s=DOOR_DURATION_S, section=4,
                           passengers_boarding=1)] if door else [],
-        initial=dict(section_c=[22.5] * 4, body_c=12.0, heated_air_c=40.0,
+        initial=dict(section_c=[22.5] * 4, interior_c=[22.0] * 4, body_c=12.0, heated_air_c=40.0,
                      coolant_c=[50.0, 45.0, 40.0, 45.0], battery_c=14.0, soc=0.8),
     )
     return Scenario.model_validate(data)

@@ -34,9 +34,11 @@ def test_the_node_listens_to_the_four_state_topics_only(ros_context) -> None:
     """The never-read /plant/door subscription is gone: decisions use CabinState's door flags."""
     node = _node(ros_context, layer="upper", command_subscribers=0, startup_timeout_s=0.0)
     try:
-        assert not list(node.subscriptions)    # nothing before the readiness gate opens
+        # Before the readiness gate opens only the set point (transient local) is followed.
+        assert [s.topic_name for s in node.subscriptions] == [TOPICS["setpoint"]]
         node._listen_when_ready()
-        assert sorted(s.topic_name for s in node.subscriptions) == sorted(TOPICS[k] for k in STATE_MESSAGE_TYPES)
+        assert sorted(s.topic_name for s in node.subscriptions) == sorted(
+            [TOPICS["setpoint"], *(TOPICS[k] for k in STATE_MESSAGE_TYPES)])
         assert TOPICS["door"] not in {s.topic_name for s in node.subscriptions}
     finally:
         node.destroy_node()

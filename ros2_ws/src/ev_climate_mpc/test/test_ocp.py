@@ -38,7 +38,7 @@ def test_lower_solution_honours_constraints(vehicle, scenario, door_obs):
     assert np.all(u >= ocp.u_lb - 1e-7) and np.all(u <= ocp.u_ub + 1e-7)
     np.testing.assert_allclose(u.sum(axis=1), scenario.blower_flow_kg_s, atol=1e-7)
     du = np.diff(np.vstack([u_prev, u]), axis=0)
-    assert np.all(np.abs(du) <= LOWER.du_max_share * scenario.blower_flow_kg_s + 1e-7)
+    assert np.all(np.abs(du) <= ocp.du_max + 1e-7)   # the hardware rate limit per period
     assert r.slack.shape == (LOWER.horizon, 4)
     # The slack is the violation of T_s,i >= t_min_c by the plan: none here, so none reported.
     sections = r.x_plan[:, SECTION_STATE.slice("sections")]
@@ -135,8 +135,12 @@ def test_plain_upper_formulation_matches_fast_path(vehicle, scenario, door_obs):
     converged by SQP describe the same problem: same plan and cost."""
     x0 = lumped_state(door_obs.x, vehicle)
     u0, d = door_obs.u_applied[INPUT.slice("coolant")], upper_disturbance(door_obs, vehicle, scenario)
-    fast = UpperOcp(vehicle, scenario, UPPER, CONVERGED).solve(x0, u0, d)
-    plain = UpperOcp(vehicle, scenario, UPPER, SolverOptions(plain=True)).solve(x0, u0, d)
+    # The formulation is the same for every rho; with the default valve penalty (rho = 100)
+    # the cost is so flat in m_b that IPOPT stops 0.1 % above the SQP's cost on another
+    # plan (measured), so the point-wise comparison uses a well-curved rho.
+    upper = UPPER.updated({"rho": 1e-2})
+    fast = UpperOcp(vehicle, scenario, upper, CONVERGED).solve(x0, u0, d)
+    plain = UpperOcp(vehicle, scenario, upper, SolverOptions(plain=True)).solve(x0, u0, d)
     assert fast.ok and plain.ok and plain.constraint_violation < 1e-6
     np.testing.assert_allclose(fast.u_plan, plain.u_plan, atol=1e-4)
     np.testing.assert_allclose(fast.x_plan, plain.x_plan, atol=1e-3)

@@ -3,7 +3,8 @@
 std_msgs/Header header                # stamp: simulated time of the step
 float64[4] section_temperature_c      # T_s1..T_s4, section air temperatures [degC]
 float64 mean_air_temperature_c        # T_cab, air-mass-weighted mean of the sections [degC]
-float64 body_temperature_c            # T_cb, cabin body (shell and interior) [degC]
+float64[4] interior_temperature_c     # T_i1..T_i4, section interior (seats, trim, dashboard share) [degC]
+float64 body_temperature_c            # T_cb, cabin body: shell and glazing [degC]
 float64 heated_air_temperature_c      # T_ha, air behind the cabin heat exchanger [degC]
 float64 ambient_temperature_c         # T_amb, outside air [degC]
 float64[4] section_airflow_kg_s       # applied inflow air per section, m_a,1..4 [kg/s]

@@ -92,11 +92,12 @@ STATE = Layout(
         *_COOLANT,                           # coolant: after heater HX, after cabin HX, after battery, mix [degC]
         "t_ha",                              # heated air behind the cabin heat exchanger [degC]
         *_numbered("t_s"),                   # section air temperatures [degC]
-        "t_cb",                              # cabin body [degC]
+        *_numbered("t_i"),                   # section interior (seats, trim, dashboard share) [degC]
+        "t_cb",                              # cabin body = shell and glazing (the paper's T_cb) [degC]
         "t_bat",                             # battery [degC]
         "soc",                               # state of charge [-]
     ),
-    groups={"coolant": _COOLANT, "sections": _numbered("t_s")},
+    groups={"coolant": _COOLANT, "sections": _numbered("t_s"), "interior": _numbered("t_i")},
 )
 
 # Plant input: coolant split between the valve's branches, then inflow air per section [kg/s].
@@ -112,7 +113,7 @@ DISTURBANCE = Layout(
         "speed",                             # vehicle speed [m/s]
         "p_traction",                        # traction electric power at the battery terminals [W], + discharge
         *_numbered("q_occ"),                 # occupant sensible heat per section [W]
-        "q_sol",                             # solar heat absorbed by the cabin body [W]
+        "q_sol",                             # solar heat through the glazing, absorbed by the interior [W]
         *_numbered("door_open"),             # door of section i open [0..1]
         *_numbered("door_spill"),            # plume of an open door reaches section i [0..1]
     ),
@@ -128,7 +129,11 @@ OUTPUT = Layout(
         "q_ptc_w",              # PTC share [W]
         "p_heater_elec_w",      # heat pump + PTC electric power [W]
         "cop",                  # effective heater COP = q_heater / p_heater_elec [-]
-        "p_hvac_elec_w",        # heater + blower + pump electric power [W]
+        "p_hvac_elec_w",        # heater + blower + pump electric power [W] = the sum of the next four
+        "p_heat_pump_elec_w",   # heat pump electric power [W]
+        "p_ptc_elec_w",         # PTC electric power [W]
+        "p_blower_elec_w",      # blower electric power [W]
+        "p_pump_elec_w",        # coolant pump electric power [W]
         "i_bat_a",              # battery current [A], + discharge
         "v_oc_v",               # open-circuit voltage [V]
         "v_bat_v",              # terminal voltage [V]
@@ -138,7 +143,8 @@ OUTPUT = Layout(
         "q_hx_cabin_w",         # coolant -> heated air through the cabin HX [W]
         "q_hx_battery_w",       # coolant -> battery [W]
         *(f"q_door{i}_w" for i in range(1, N_SECTIONS + 1)),  # heat lost through an open door per section [W]
-        "q_ambient_loss_w",     # body + coolant + battery losses to ambient [W]
+        "q_ambient_loss_w",     # shell + ventilation + coolant + battery losses to ambient [W]
+        "q_vent_w",             # fresh-air ventilation loss, included in q_ambient_loss_w [W]
         "m_door_kg_s",          # total ambient air entering through open doors [kg/s]
         "t_cab_c",              # capacity-weighted mean cabin temperature [degC]
         "t_return_c",           # flow-weighted mean of the sections (HX inlet) [degC]
@@ -159,14 +165,15 @@ ENERGY = Layout(names=(
     "solar_heat",
     "occupant_heat",
     "door_loss",            # sensible heat carried out through open doors
-    "ambient_loss",         # body, coolant and battery losses to ambient
+    "ambient_loss",         # shell, ventilation, coolant and battery losses to ambient
     "hx_cabin_heat",        # coolant -> heated air
     "hx_battery_heat",      # coolant -> battery
 ))
 
-# Upper-layer predictor (the paper's X_H): the cabin lumped into one capacity-weighted node.
+# Upper-layer predictor (the paper's X_H): the section air lumped into one capacity-weighted
+# node, the four interior nodes into one (same weights), the shell as in the plant.
 LUMPED_STATE = Layout(
-    names=(*_COOLANT, "t_ha", "t_cab", "t_cb", "t_bat", "soc"),
+    names=(*_COOLANT, "t_ha", "t_cab", "t_int", "t_cb", "t_bat", "soc"),
     groups={"coolant": _COOLANT},
 )
 LUMPED_INPUT = Layout(names=("m_b", "m_c"))
@@ -177,10 +184,11 @@ LUMPED_DISTURBANCE = Layout(names=(
     "m_a_total",            # total inflow air [kg/s]
 ))
 
-# Lower-layer predictor (the paper's X_L with f_open): sections, heated air and body.
+# Lower-layer predictor (the paper's X_L with f_open): section air, section interior, heated
+# air and shell.
 SECTION_STATE = Layout(
-    names=(*_numbered("t_s"), "t_ha", "t_cb"),
-    groups={"sections": _numbered("t_s")},
+    names=(*_numbered("t_s"), *_numbered("t_i"), "t_ha", "t_cb"),
+    groups={"sections": _numbered("t_s"), "interior": _numbered("t_i")},
 )
 SECTION_INPUT = Layout(names=_numbered("m_a"), groups={"airflow": _numbered("m_a")})
 SECTION_DISTURBANCE = Layout(

@@ -1,9 +1,17 @@
 """Actuator limits and fixed loads shared by the plant simulator, both MPCs and the rule baseline.
 
 One place for: the nominal air distribution (blower flow x nominal split), the physical
-coolant and airflow bounds, the MPC's per-section airflow bounds, the projection of an input
+coolant bounds, the per-section airflow limits and rate limit of the distribution hardware
+(the same for every controller: rule, fixed split and lower MPC), the projection of an input
 onto its bounds (and a fixed sum), rate limiting, the plant's input clamp, and the solar load
-on the cabin. Pure numpy, no ROS, no CasADi. Flows in kg/s, powers in W.
+on the cabin. Pure numpy, no ROS; the derived nominal split imports CasADi lazily. Flows in
+kg/s, powers in W.
+
+The total inflow air stays the scenario's blower flow for every controller: eq. (5) has no
+sum constraint, but a lower layer that raised the total would buy comfort with blower power
+and heat the upper layer did not plan (its predictor takes the blower flow as given), and the
+comparison with the fixed-split baselines would no longer be at equal energy. Only the split
+moves.
 """
 from __future__ import annotations
 
@@ -14,14 +22,26 @@ import numpy as np
 from .layouts import INPUT, N_SECTIONS
 
 __all__ = [
-    "nominal_airflow", "coolant_bounds", "section_airflow_bounds", "airflow_share_bounds",
+    "nominal_split", "nominal_airflow", "coolant_bounds", "section_airflow_limits", "airflow_rate_limit",
     "project_inputs", "rate_limited", "clamp_input", "solar_heat_w",
 ]
 
+#: Air temperature at which the vents' volume limit is turned into a mass flow [degC]
+#: (assumption: the cabin set point; the heated supply is warmer and ~5 % lighter).
+_VENT_AIR_C = 23.0
 
-def nominal_airflow(scenario: Any) -> np.ndarray:
+
+def nominal_split(vehicle: Any, scenario: Any) -> np.ndarray:
+    """Shares [-] of the fixed nominal distribution: the scenario's, or derived from the vehicle."""
+    if scenario.nominal_split is not None:
+        return np.asarray(scenario.nominal_split, float)
+    from .air_distribution import equal_temperature_split  # CasADi, only when derived
+    return equal_temperature_split(vehicle, scenario)
+
+
+def nominal_airflow(vehicle: Any, scenario: Any) -> np.ndarray:
     """Section airflows m_a1..m_a4 of the fixed nominal distribution [kg/s]."""
-    return float(scenario.blower_flow_kg_s) * np.asarray(scenario.nominal_split, float)
+    return float(scenario.blower_flow_kg_s) * nominal_split(vehicle, scenario)
 
 
 def coolant_bounds(vehicle: Any) -> tuple[np.ndarray, np.ndarray, float]:
@@ -31,19 +51,31 @@ def coolant_bounds(vehicle: Any) -> tuple[np.ndarray, np.ndarray, float]:
     return lb, ub, float(vehicle.pump_flow_max_kg_s)
 
 
-def section_airflow_bounds(vehicle: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Physical per-section airflow bounds [0, section maximum] [kg/s]."""
-    return np.zeros(N_SECTIONS), np.full(N_SECTIONS, float(vehicle.section_air_flow_max_kg_s))
+def section_airflow_limits(vehicle: Any, scenario: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Per-section airflow bounds [kg/s] of the distribution hardware, for every controller.
 
-
-def airflow_share_bounds(vehicle: Any, scenario: Any, share_min: float,
-                         share_max: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per-section bounds as shares [-] of the blower flow, capped by the plant maximum [kg/s]."""
+    Upper: what a section's vents pass at the comfort limit on outlet speed,
+    rho * A_vent,i * v_max, capped by the plant's per-section duct maximum. Lower: the minimum
+    supply per seat, never above the section's nominal flow (a small blower flow keeps its
+    split). Raises ValueError when the upper bounds cannot carry the blower flow.
+    """
+    from .physics.properties import air_density
     total = float(scenario.blower_flow_kg_s)
-    cap = float(vehicle.section_air_flow_max_kg_s)
-    lb = np.full(N_SECTIONS, min(share_min * total, cap))
-    ub = np.full(N_SECTIONS, min(share_max * total, cap))
+    rho = air_density(_VENT_AIR_C, vehicle)
+    ub = np.minimum(rho * np.asarray(vehicle.section_vent_area_m2, float) * vehicle.vent_outlet_speed_max_m_s,
+                    float(vehicle.section_air_flow_max_kg_s))
+    lb = np.minimum(float(vehicle.section_air_flow_min_kg_s), nominal_airflow(vehicle, scenario))
+    if ub.sum() < total or np.any(nominal_airflow(vehicle, scenario) > ub + 1e-12):
+        raise ValueError(f"the vents pass at most {np.round(ub, 4).tolist()} kg/s per section at "
+                         f"{vehicle.vent_outlet_speed_max_m_s:g} m/s: too little for the blower flow "
+                         f"{total:g} kg/s in its nominal split")
     return lb, ub
+
+
+def airflow_rate_limit(vehicle: Any, scenario: Any) -> np.ndarray:
+    """Largest change of each section's airflow [kg/s per s]: its full range per flap stroke."""
+    lb, ub = section_airflow_limits(vehicle, scenario)
+    return (ub - lb) / float(vehicle.air_flap_stroke_s)
 
 
 def project_inputs(u: np.ndarray, lb: np.ndarray, ub: np.ndarray,

@@ -9,6 +9,9 @@ Commands: non-finite or stale (stamped before the current step) ones are rejecte
 never integrated; out-of-range values are clamped to the physical limits by the simulator. If no
 good command came for ``silence_timeout_s`` of simulated time, a safe default is applied
 (documented in README "Failure behaviour") until control resumes.
+
+Services (:mod:`ev_climate_plant.plant_services`): open/close a door now, change the cabin set
+point (published on /plant/setpoint), pause/resume and reset; every call is recorded on /plant/events.
 """
 from __future__ import annotations
 
@@ -23,21 +26,24 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from ev_climate_msgs.msg import (
-    BatteryState, CabinState, CoolantFlowCommand, CoolantState, DoorEvent, SectionAirflowCommand,
-    VehicleState,
+    BatteryState, CabinState, CoolantFlowCommand, CoolantState, DoorEvent, DoorSchedule, EnergyState,
+    SectionAirflowCommand, VehicleState,
 )
 
 from ev_climate_ros.conversions import (
-    FRAME_ID, airflow_flows, all_finite, coolant_flows, plant_messages, stamp_ns, to_time,
+    FRAME_ID, airflow_flows, all_finite, coolant_flows, energy_message, plant_messages, stamp_ns, to_time,
 )
 from ev_climate_ros.runtime import (
-    NODE_PARAMETERS_CONFIG, ReadinessGate, declare_parameters, publisher_without_qos_events, run_node,
+    NODE_PARAMETERS_CONFIG, ReadinessGate, ReadyAnnouncer, declare_parameters, publisher_without_qos_events, run_node,
     subscription_without_qos_events, without_parameter_services,
 )
-from ev_climate_ros.topics import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, DOOR_QOS, STATE_QOS, TOPICS
+from ev_climate_ros.schedule_conversions import door_schedule_message
+from ev_climate_ros.topics import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, DOOR_QOS, EVENT_QOS, STATE_QOS, TOPICS
 
+from .door_schedule import announced_schedule
 from .limits import nominal_airflow
 from .loading import load_scenario, load_vehicle_params
+from .plant_services import PlantServices
 from .simulator import PlantSimulator
 from .validation import Expected, documented
 
@@ -68,6 +74,10 @@ class PlantParameters(BaseModel):
     startup_grace_s: float = documented(
         "once the listeners are there, wait this much wall time before step 0 [s]", 0.5, ge=0)
     exit_when_done: bool = documented("end the process when the scenario is done", False)
+    # Off by default: four more entities in every wait set slow a lockstep run by a third or more.
+    services: bool = documented(
+        "serve /plant/set_door, /plant/set_cabin_setpoint, /plant/pause, /plant/reset "
+        "(scripts/graph turns them on in realtime mode)", False)
 
     @field_validator("wait_for_topics")
     @classmethod
@@ -101,7 +111,7 @@ class PlantNode(Node):
         self.silence_timeout_s = params.silence_timeout_s
         self.expected = {"coolant": params.expect_coolant_command, "airflow": params.expect_airflow_command}
         self.safe_coolant = np.array([params.safe_battery_flow_kg_s, params.safe_cabin_flow_kg_s])
-        self.safe_airflow = nominal_airflow(scenario)
+        self.safe_airflow = nominal_airflow(vehicle, scenario)
         self.exit_when_done = params.exit_when_done
 
         self.pub = {
@@ -111,8 +121,14 @@ class PlantNode(Node):
             "battery": publisher_without_qos_events(self, BatteryState, TOPICS["battery"], STATE_QOS),
             "vehicle": publisher_without_qos_events(self, VehicleState, TOPICS["vehicle"], STATE_QOS),
             "door": publisher_without_qos_events(self, DoorEvent, TOPICS["door"], DOOR_QOS),
+            "energy": publisher_without_qos_events(self, EnergyState, TOPICS["energy"], STATE_QOS),
             "diagnostics": publisher_without_qos_events(self, DiagnosticArray, TOPICS["diagnostics"], DIAGNOSTICS_QOS),
         }
+        # The V2X / dispatch door schedule (scenario door events bent by door_forecast), latched once.
+        schedule = announced_schedule(scenario)
+        if schedule is not None:
+            self.pub["door_schedule"] = publisher_without_qos_events(self, DoorSchedule, TOPICS["door_schedule"], EVENT_QOS)
+            self.pub["door_schedule"].publish(door_schedule_message(schedule))
         subscription_without_qos_events(self, CoolantFlowCommand, TOPICS["coolant_cmd"], self._on_coolant, COMMAND_QOS)
         subscription_without_qos_events(self, SectionAirflowCommand, TOPICS["airflow_cmd"], self._on_airflow, COMMAND_QOS)
 
@@ -124,10 +140,14 @@ class PlantNode(Node):
         self.started = False
         self.finished = False
         self._published_wall = 0.0
-        self._doors_announced = 0
+        self._doors_announced: set[tuple[float, int, bool]] = set()  # (time [s], section, open)
+        self.paused = False
         listeners = params.listeners()
+        self._ready = ReadyAnnouncer(self, "ev_climate_plant")
+        self._ready.announce(False, "waiting for " + ", ".join(f"{n} readers of {t}" for t, n in listeners.items()))
         self._readiness = ReadinessGate(lambda: all(self._readers(t) >= n for t, n in listeners.items()),
                                         params.startup_timeout_s, params.startup_grace_s)
+        self.plant_services = PlantServices(self) if params.services else None
         if self.mode == "lockstep":
             self.create_timer(0.002, self._lockstep_watchdog)
         else:
@@ -145,7 +165,7 @@ class PlantNode(Node):
             return
         self.held[kind] = (np.asarray(values, dtype=float), self.sim.t_s)
         self.pending[kind] = self.held[kind][0]
-        if self.mode == "lockstep" and self.started and not self.finished and self._step_complete():
+        if self.mode == "lockstep" and self.started and not self.finished and not self.paused and self._step_complete():
             self._advance()
 
     def _on_coolant(self, msg: CoolantFlowCommand) -> None:
@@ -184,27 +204,39 @@ class PlantNode(Node):
     def _publish_step(self) -> None:
         cabin, coolant, battery, vehicle = plant_messages(self.sim)
         self.pub["clock"].publish(Clock(clock=cabin.header.stamp))
-        self._publish_door_changes()
+        self.publish_door_changes()
         for name, msg in (("cabin", cabin), ("coolant", coolant), ("battery", battery), ("vehicle", vehicle)):
             self.pub[name].publish(msg)
+        self.pub["energy"].publish(energy_message(self.sim))
         self._published_wall = time.monotonic()
         if self.counters["steps"] % 60 == 0:
             self._publish_diagnostics()
 
-    def _publish_door_changes(self) -> None:
-        """One DoorEvent per opening and per closing, stamped with the event's own time."""
-        events = sorted(self.sim.scenario.door_events, key=lambda e: e.time_s)
-        changes = [(e.time_s, e, True) for e in events] + [(e.time_s + e.duration_s, e, False) for e in events]
-        changes.sort(key=lambda c: c[0])
-        while self._doors_announced < len(changes) and changes[self._doors_announced][0] <= self.sim.t_s + 1e-9:
-            t_change, event, is_open = changes[self._doors_announced]
+    def publish_door_changes(self) -> None:
+        """One DoorEvent per opening and per closing up to now, stamped with the event's own time.
+
+        Door events can change during the run (``/plant/set_door``), so each change is announced
+        once by what it is, not by its position in the list."""
+        changes = [(e.time_s, e, True) for e in self.sim.scenario.door_events]
+        changes += [(e.time_s + e.duration_s, e, False) for e in self.sim.scenario.door_events]
+        for t_change, event, is_open in sorted(changes, key=lambda c: c[0]):
+            key = (t_change, event.section, is_open)
+            if t_change > self.sim.t_s + 1e-9 or key in self._doors_announced:
+                continue
             msg = DoorEvent(section=event.section, open=is_open,
                             passengers_boarding=0 if is_open else event.passengers_boarding,
                             occupants=list(self.sim.occupants_at(t_change)))
             msg.header.stamp = to_time(t_change)
             msg.header.frame_id = FRAME_ID
             self.pub["door"].publish(msg)
-            self._doors_announced += 1
+            self._doors_announced.add(key)
+
+    def set_paused(self, paused: bool) -> None:
+        """Hold (no step, no /clock) or resume the simulation; a resumed lockstep step goes on at once."""
+        self.paused = paused
+        if not paused and self.mode == "lockstep" and self.started and not self.finished and self._step_complete():
+            self._advance()
+        self._published_wall = time.monotonic()  # the command timeout counts from the resume
 
     def _publish_diagnostics(self) -> None:
         level = DiagnosticStatus.OK
@@ -232,18 +264,19 @@ class PlantNode(Node):
     def _start_if_ready(self) -> bool:
         if not self.started and self._readiness.is_open():
             self.started = True
+            self._ready.announce(True, f"running ({self.mode})")
             self._publish_step()
         return self.started
 
     def _lockstep_watchdog(self) -> None:
-        if self.finished or not self._start_if_ready():
+        if self.finished or self.paused or not self._start_if_ready():
             return
         if time.monotonic() - self._published_wall > self.command_timeout_s:
             self.counters["command_timeouts"] += 1
             self._advance()
 
     def _realtime_tick(self) -> None:
-        if self.finished or not self._start_if_ready():
+        if self.finished or self.paused or not self._start_if_ready():
             return
         self._advance()
 
@@ -251,7 +284,8 @@ class PlantNode(Node):
 def main(args: list[str] | None = None) -> int:
     """Entry point: ``plant_node --ros-args -p scenario_file:=FILE ...``."""
     # The linger lets reliable deliveries of the last step complete before the process ends.
-    return run_node("plant_node", PlantNode, args, done=lambda n: n.finished and n.exit_when_done, linger_s=0.5)
+    return run_node("plant_node", PlantNode, args, done=lambda n: n.finished and n.exit_when_done, linger_s=0.5,
+                    parameters=PlantParameters)
 
 
 if __name__ == "__main__":

@@ -22,13 +22,14 @@ class InitialState(BaseModel):
     model_config = STRICT_MODEL_CONFIG
 
     section_c: list[float] | None = _f("section air temperatures 1..4 [degC]; default: ambient", None, min_length=N_SECTIONS, max_length=N_SECTIONS)
-    body_c: float | None = _f("cabin body temperature [degC]; default: ambient", None, ge=-50, le=80)
+    interior_c: list[float] | None = _f("section interior (seats, trim) temperatures 1..4 [degC]; default: ambient", None, min_length=N_SECTIONS, max_length=N_SECTIONS)
+    body_c: float | None = _f("cabin body (shell and glazing) temperature [degC]; default: ambient", None, ge=-50, le=80)
     heated_air_c: float | None = _f("heated air temperature [degC]; default: ambient", None, ge=-50, le=100)
     coolant_c: list[float] | None = _f("coolant temperatures Tc1..Tc4 [degC]; default: ambient", None, min_length=N_COOLANT_NODES, max_length=N_COOLANT_NODES)
     battery_c: float | None = _f("battery temperature [degC]; default: ambient", None, ge=-50, le=80)
     soc: float = _f("initial state of charge [-]", 0.8, ge=0.05, le=1.0)
 
-    @field_validator("section_c", "coolant_c")
+    @field_validator("section_c", "interior_c", "coolant_c")
     @classmethod
     def _temperatures_in_range(cls, v: list[float] | None) -> list[float] | None:
         if v is not None:
@@ -43,7 +44,7 @@ class Setpoints(BaseModel):
 
     model_config = STRICT_MODEL_CONFIG
 
-    cabin_c: float = _f("cabin set temperature T_set,c [degC]; source: the paper (23 degC)", 23.0, ge=10, le=35)
+    cabin_c: float = _f("cabin set temperature T_set,c [degC]; source: the paper, 23 degC [paper]", 23.0, ge=10, le=35)
     battery_c: float = _f("battery set temperature T_set,b [degC]; assumption: 20 degC, low end of the usual 15-35 degC window", 20.0, ge=0, le=45)
 
 
@@ -68,6 +69,38 @@ class DoorOpening(BaseModel):
     passengers_boarding: int = _f("persons who sit down in that section on closing [-]", 0, ge=0, le=3)
 
 
+class AnnouncedStop(BaseModel):
+    """A stop the dispatch feed announces although no door opens there (forecast error)."""
+
+    model_config = STRICT_MODEL_CONFIG
+
+    time_s: float = _f("announced opening time from the start of the run [s]", ge=0)
+    section: int = _f("announced door section 1..4 [-]", ge=1, le=N_SECTIONS)
+    passengers_boarding: int = _f("announced persons boarding [-]", 0, ge=0, le=3)
+
+
+class DoorForecast(BaseModel):
+    """The door schedule a V2X / dispatch feed announces (``/plant/door_schedule``): by default
+    every door event exactly; the errors below make the forecast wrong on purpose."""
+
+    model_config = STRICT_MODEL_CONFIG
+
+    announced: bool = _f("publish a schedule at all; false = no forecast (preview controller = hierarchical)", True)
+    delay_s: float = _f("every door opens this much later than announced [s]; negative = earlier", 0.0, ge=-600, le=600)
+    unannounced: list[int] = _f("indices into door_events of openings the feed does not announce [-]", [])
+    cancelled: list[AnnouncedStop] = _f("announced stops at which no door opens", [])
+
+
+class ComfortInputs(BaseModel):
+    """Occupant inputs of the PMV/PPD comfort analysis (ISO 7730); the plant models no humidity."""
+
+    model_config = STRICT_MODEL_CONFIG
+
+    relative_humidity_pct: float = _f("cabin relative humidity [%]; assumption: 30 %, a heated cabin on a winter day (the plant has no humidity state), the low end of the 30-70 % band [ISO7730] gives for moderate environments", 30.0, ge=0, le=100)
+    clothing_clo: float = _f("occupant clothing insulation I_cl [clo]; source: winter clothing of ISO 7730 Annex A, 1.0 clo [ISO7730]", 1.0, ge=0, le=2)
+    metabolic_met: float = _f("occupant metabolic rate M [met]; source: seated relaxed, 1.0 met [ISO7730]", 1.0, ge=0.8, le=4)
+
+
 class Scenario(BaseModel):
     """One simulated run: ambient, initial state, drive cycle, door events and HVAC settings."""
 
@@ -80,12 +113,14 @@ class Scenario(BaseModel):
     drive_cycle: DriveCycleSpec = _f("drive cycle", DriveCycleSpec())
     duration_s: float | None = _f("run length [s]; default: cycle duration x repetitions", None, gt=0, le=1e6)
     door_events: list[DoorOpening] = _f("door openings, non-overlapping", [])
+    door_forecast: DoorForecast = _f("the announced door schedule (V2X / dispatch preview) and its errors", DoorForecast())
     occupants: list[int] = _f("persons seated per section 1..4 at the start [-]; default: driver only", [1, 0, 0, 0], min_length=N_SECTIONS, max_length=N_SECTIONS)
     solar_flux_w_m2: float = _f("solar irradiance on the glazing [W/m^2]; assumption: 0 on a winter morning", 0.0, ge=0, le=1400)
     step_s: float = _f("control / publish step [s]", 1.0, gt=0, le=60)
     substep_s: float = _f("max RK4 integration step [s]", 0.1, gt=0, le=0.1)
-    blower_flow_kg_s: float = _f("total inflow air set by the HVAC for every controller [kg/s]; source: range 0.02-0.12 kg/s (fourZoneVehicleCab); 0.10 chosen so that warm-up takes ~15-25 min", 0.10, ge=0.02, le=0.12)
-    nominal_split: Annotated[list[float], Expected(FRACTIONS_EXPECTED)] = _f("fixed air distribution to sections 1..4 [-], sums to 1; assumption: front-heavy", [0.3, 0.3, 0.2, 0.2], min_length=N_SECTIONS, max_length=N_SECTIONS)
+    blower_flow_kg_s: float = _f("total inflow air set by the HVAC for every controller [kg/s]; source: range 0.02-0.12 kg/s [4ZVC]; 0.10 chosen so that warm-up takes ~15-25 min", 0.10, ge=0.02, le=0.12)
+    comfort: ComfortInputs = _f("occupant inputs of the per-section PMV/PPD analysis", ComfortInputs())
+    nominal_split: Annotated[list[float] | None, Expected(FRACTIONS_EXPECTED)] = _f("fixed air distribution to sections 1..4 [-], sums to 1; default (null): derived from the vehicle, each section's share of the cabin's steady heat loss, so the sections sit at one temperature with the door closed (ev_climate_plant.air_distribution)", None, min_length=N_SECTIONS, max_length=N_SECTIONS)
 
     @field_validator("occupants")
     @classmethod
@@ -97,8 +132,9 @@ class Scenario(BaseModel):
 
     @field_validator("nominal_split")
     @classmethod
-    def _split_sums_to_one(cls, v: list[float]) -> list[float]:
-        check_fractions(v, "nominal_split")
+    def _split_sums_to_one(cls, v: list[float] | None) -> list[float] | None:
+        if v is not None:
+            check_fractions(v, "nominal_split")
         return v
 
     @model_validator(mode="after")
@@ -108,7 +144,20 @@ class Scenario(BaseModel):
             # Frozen model: fill the derived default once, during validation.
             object.__setattr__(self, "duration_s", cycle.duration_s * self.drive_cycle.repetitions)
         self._check_door_events()
+        self._check_forecast()
         return self
+
+    def _check_forecast(self) -> None:
+        assert self.duration_s is not None
+        n = len(self.door_events)
+        for i, k in enumerate(self.door_forecast.unannounced):
+            if not 0 <= k < n:
+                raise FieldProblem(f"door_forecast.unannounced[{i}]", f"is {k}, not a door event",
+                                   f"an index in [0, {n - 1}]" if n else "no index (the scenario has no door events)")
+        for i, stop in enumerate(self.door_forecast.cancelled):
+            if stop.time_s > self.duration_s:
+                raise FieldProblem(f"door_forecast.cancelled[{i}].time_s", f"is {stop.time_s:g} s, after the end of the run",
+                                   f"<= duration_s = {self.duration_s:g}")
 
     def _check_door_events(self) -> None:
         assert self.duration_s is not None
@@ -150,6 +199,7 @@ def resolved_initial_state(s: Scenario) -> dict[str, Any]:
     i = s.initial
     return {
         "section_c": list(i.section_c) if i.section_c is not None else [amb] * N_SECTIONS,
+        "interior_c": list(i.interior_c) if i.interior_c is not None else [amb] * N_SECTIONS,
         "body_c": i.body_c if i.body_c is not None else amb,
         "heated_air_c": i.heated_air_c if i.heated_air_c is not None else amb,
         "coolant_c": list(i.coolant_c) if i.coolant_c is not None else [amb] * N_COOLANT_NODES,

@@ -21,6 +21,7 @@ from .observation import Observation
 from .physics.models import PlantModel, stored_energy
 from .physics.vehicle import traction_power
 from .scenario import Scenario, resolved_initial_state
+from .validation import validate_model
 from .vehicle_params import VehicleParams
 
 _D = DISTURBANCE.index
@@ -46,6 +47,7 @@ def initial_state(scenario: Scenario) -> np.ndarray:
     x[STATE.slice("coolant")] = init["coolant_c"]
     x[STATE.index("t_ha")] = init["heated_air_c"]
     x[STATE.slice("sections")] = init["section_c"]
+    x[STATE.slice("interior")] = init["interior_c"]
     x[STATE.index("t_cb")] = init["body_c"]
     x[STATE.index("t_bat")] = init["battery_c"]
     x[STATE.index("soc")] = init["soc"]
@@ -89,7 +91,7 @@ class PlantSimulator:
 
     def nominal_input(self, m_b: float, m_c: float) -> np.ndarray:
         """Input with the given coolant split and the scenario's fixed air distribution [kg/s]."""
-        return np.array([m_b, m_c, *nominal_airflow(self.scenario)], dtype=float)
+        return np.array([m_b, m_c, *nominal_airflow(self.vehicle, self.scenario)], dtype=float)
 
     def occupants_at(self, t_s: float) -> tuple[int, int, int, int]:
         """Persons per section at ``t_s``: the initial ones plus everyone who boarded before."""
@@ -209,6 +211,23 @@ class PlantSimulator:
         self.k += 1
         self.t_s = self.k * self.step_s
         self._log_doors(t0, self.t_s)
+
+    # ---------------------------------------------------------------- live changes (the plant's services)
+    def change_scenario(self, **changes) -> None:
+        """Replace scenario fields from now on (door events, set points), validated like a file.
+
+        Raises:
+            ConfigError: a value out of range or an overlapping door event (one line, the field named).
+        """
+        self.scenario = validate_model(Scenario, {**self.scenario.model_dump(), **changes}, "request")
+        self._events = sorted(self.scenario.door_events, key=lambda e: e.time_s)
+
+    def reset_state(self) -> None:
+        """Back to the scenario's initial state; time goes on (a clock never runs backwards) and the
+        energy bookkeeping restarts from here."""
+        self.x = initial_state(self.scenario)
+        self.energy = {n: 0.0 for n in ENERGY.names}
+        self.stored_energy_initial_j = self.stored_energy_j()
 
     def _log_doors(self, t0: float, t1: float) -> None:
         for idx, ev in enumerate(self.scenario.door_events):

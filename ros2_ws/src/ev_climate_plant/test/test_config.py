@@ -2,16 +2,18 @@
 from __future__ import annotations
 
 import json
+import re
 import textwrap
 from pathlib import Path
 
 import pytest
 from pydantic import ValidationError
 
-from ev_climate_plant.loading import load_scenario, load_vehicle_params
+from ev_climate_plant.loading import DEFAULT_VEHICLE_FILE, load_scenario, load_vehicle_params, packaged_config
 from ev_climate_plant.scenario import Scenario, scenario_to_dict
 from ev_climate_plant.validation import ConfigError
 from ev_climate_plant.vehicle_params import VehicleParams
+from ev_climate_plant.vehicle_yaml import render
 
 BASE = """\
 name: test
@@ -30,13 +32,31 @@ def test_packaged_defaults_load_and_match_model_defaults():
     assert s.occupants == [1, 0, 0, 0]
     assert s.door_events[0].section == 4
     assert s.substep_s <= 0.1
-    assert sum(s.nominal_split) == pytest.approx(1.0)
+    assert s.nominal_split is None                      # derived from the vehicle (air_distribution)
 
 
 def test_every_vehicle_field_documents_unit_and_source():
     for name, f in VehicleParams.model_fields.items():
         assert f.description and "[" in f.description and "]" in f.description, name
-        assert "source:" in f.description or "assumption" in f.description, name
+        assert any(k in f.description for k in ("source:", "assumption", "calibrated:")), name
+
+
+def test_every_cited_source_stands_in_the_project():
+    """Each source:/calibrated: description cites a key of docs/sources.md; nothing points outside."""
+    sources = Path(__file__).resolve().parents[4] / "docs" / "sources.md"
+    keys = set(re.findall(r"^\| (\[[A-Za-z0-9-]+\]) \|", sources.read_text(encoding="utf-8"), re.M))
+    assert len(keys) > 10
+    for name, f in VehicleParams.model_fields.items():
+        d = f.description or ""
+        assert "model_parameters.md" not in d and "/work/" not in d, name
+        if "source:" in d or "calibrated:" in d:
+            assert any(k in d for k in keys), f"{name}: no key of docs/sources.md in {d!r}"
+
+
+def test_packaged_vehicle_yaml_is_rendered_from_the_field_descriptions():
+    """config/kona_ev.yaml is the rendering of VehicleParams (scripts/sync-vehicle-yaml), never a second copy."""
+    assert Path(packaged_config(DEFAULT_VEHICLE_FILE)).read_text(encoding="utf-8") == render()
+    assert "/work/" not in render() and "[ADAC22]" in render()
 
 
 def test_scenario_to_dict_is_json_and_resolves_defaults():

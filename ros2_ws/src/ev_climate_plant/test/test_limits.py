@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from ev_climate_plant.layouts import INPUT
 from ev_climate_plant.limits import clamp_input, nominal_airflow, project_inputs, rate_limited
@@ -35,4 +36,74 @@ def test_plant_clamp_scales_coolant_to_the_pump_and_air_to_the_blower():
     c = clamp_input(big, vehicle, scenario)
     assert abs(c[INPUT.slice("coolant")].sum() - vehicle.pump_flow_max_kg_s) < 1e-12
     assert abs(c[INPUT.slice("airflow")].sum() - scenario.blower_flow_kg_s) < 1e-12
-    np.testing.assert_allclose(nominal_airflow(scenario).sum(), scenario.blower_flow_kg_s)
+    np.testing.assert_allclose(nominal_airflow(load_vehicle_params(), scenario).sum(), scenario.blower_flow_kg_s)
+
+
+@pytest.mark.slow  # six simulated hours of the full plant (~30 s)
+def test_the_nominal_split_holds_every_section_at_one_temperature_with_the_door_closed():
+    """The derived split is each section's share of the steady heat loss (issue 12 item 3)."""
+    from ev_climate_plant.air_distribution import equal_temperature_split
+    from ev_climate_plant.scenario import Scenario
+    from ev_climate_plant.simulator import PlantSimulator
+    from ev_climate_plant.layouts import STATE
+
+    vehicle = load_vehicle_params()
+    data = load_scenario().model_dump()
+    data.update(duration_s=6 * 3600.0, door_events=[], occupants=[0, 0, 0, 0],
+                initial=dict(section_c=[23.0] * 4, battery_c=20.0))
+    empty = Scenario.model_validate(data)
+    split = equal_temperature_split(vehicle, empty)
+    assert split.sum() == pytest.approx(1.0) and np.all(split > 0)
+    # Without occupants it is the pure heat-loss share: independent of ambient and set point.
+    colder = Scenario.model_validate({**data, "ambient_temperature_c": -20.0})
+    np.testing.assert_allclose(equal_temperature_split(vehicle, colder), split, atol=1e-9)
+    # The driver's heat counts: section 1 needs less air than section 2.
+    with_driver = equal_temperature_split(vehicle, load_scenario())
+    assert with_driver[0] < with_driver[1] and with_driver.sum() == pytest.approx(1.0)
+    # Steady state of the full plant under the derived split, door closed: the sections
+    # agree within 0.05 K (the old [0.3, 0.3, 0.2, 0.2] leaves more than 0.5 K).
+    sim = PlantSimulator(vehicle, empty)
+    while not sim.done:
+        sim.step(sim.nominal_input(0.05, 0.15))
+    sections = sim.x[STATE.slice("sections")]
+    assert np.ptp(sections) < 0.05, sections
+    data["nominal_split"] = [0.3, 0.3, 0.2, 0.2]
+    sim = PlantSimulator(vehicle, Scenario.model_validate(data))
+    while not sim.done:
+        sim.step(sim.nominal_input(0.05, 0.15))
+    assert np.ptp(sim.x[STATE.slice("sections")]) > 0.5
+
+
+def test_airflow_limits_come_from_the_vents_and_cover_the_nominal_split():
+    from ev_climate_plant.limits import airflow_rate_limit, section_airflow_limits
+    from ev_climate_plant.physics.properties import air_density
+
+    vehicle, scenario = load_vehicle_params(), load_scenario()
+    lb, ub = section_airflow_limits(vehicle, scenario)
+    area = np.asarray(vehicle.section_vent_area_m2)
+    np.testing.assert_allclose(ub, np.minimum(air_density(23.0, vehicle) * area * vehicle.vent_outlet_speed_max_m_s,
+                                              vehicle.section_air_flow_max_kg_s))
+    nominal = nominal_airflow(vehicle, scenario)
+    assert np.all(lb <= nominal) and np.all(nominal <= ub) and lb.sum() <= scenario.blower_flow_kg_s <= ub.sum()
+    np.testing.assert_allclose(airflow_rate_limit(vehicle, scenario) * vehicle.air_flap_stroke_s, ub - lb)
+    # Vents too small for the blower flow: refused, naming the limit.
+    small = vehicle.model_copy(update={"vent_outlet_speed_max_m_s": 1.0})
+    with pytest.raises(ValueError, match="too little for the blower flow"):
+        section_airflow_limits(small, scenario)
+
+
+def test_in_mild_weather_the_split_falls_back_to_the_pure_heat_loss_shares():
+    """At 22 degC the driver's heat exceeds section 1's loss: no positive equal-temperature split
+    exists, and the split is the occupant-free heat-loss share (always positive)."""
+    from ev_climate_plant.air_distribution import _split, equal_temperature_split
+    from ev_climate_plant.scenario import Scenario
+
+    vehicle = load_vehicle_params()
+    data = load_scenario().model_dump()
+    mild = Scenario.model_validate({**data, "ambient_temperature_c": 22.0})
+    args = (vehicle.model_dump_json(), 22.0, float(mild.setpoints.cabin_c), float(mild.blower_flow_kg_s))
+    q_occ = tuple(vehicle.occupant_heat_w * float(n) for n in mild.occupants)
+    assert _split(*args, q_occ, 0.0) is None            # the case the fallback exists for
+    empty = Scenario.model_validate({**data, "occupants": [0, 0, 0, 0], "solar_flux_w_m2": 0.0})
+    np.testing.assert_allclose(equal_temperature_split(vehicle, mild),
+                               equal_temperature_split(vehicle, empty), atol=1e-9)

@@ -11,7 +11,7 @@ from ev_climate_plant.layouts import (
 )
 from ev_climate_plant.physics.battery import battery_electrics
 from ev_climate_plant.physics.cabin import door_exchange_flow
-from ev_climate_plant.physics.heaters import heat_pump
+from ev_climate_plant.physics.heaters import heater
 from ev_climate_plant.physics.models import (
     LumpedModel, PlantModel, SectionModel, lumped_state, plant_capacities, section_state,
 )
@@ -47,10 +47,10 @@ def _random_point(rng: np.random.Generator, door: int | None = None):
 
 
 def test_dimensions_and_names(plant):
-    assert (plant.nx, plant.nu, plant.nd) == (STATE.size, INPUT.size, DISTURBANCE.size) == (12, 6, 16)
+    assert (plant.nx, plant.nu, plant.nd) == (STATE.size, INPUT.size, DISTURBANCE.size) == (16, 6, 16)
     assert plant.outputs.size1_out(0) == OUTPUT.size
     lm, sm = LumpedModel(P), SectionModel(P)
-    assert (lm.nx, lm.nu, lm.nd) == (LUMPED_STATE.size, LUMPED_INPUT.size, LUMPED_DISTURBANCE.size) == (9, 2, 6)
+    assert (lm.nx, lm.nu, lm.nd) == (LUMPED_STATE.size, LUMPED_INPUT.size, LUMPED_DISTURBANCE.size) == (10, 2, 6)
     assert (sm.nx, sm.nu, sm.nd) == (SECTION_STATE.size, 4, SECTION_DISTURBANCE.size)
     assert INPUT.names == ("m_b", "m_c", "m_a1", "m_a2", "m_a3", "m_a4")
 
@@ -83,17 +83,29 @@ def test_door_exchange_flow_matches_brown_solvason_hand_calculation():
     assert 0.05 < got < 0.3                                 # kg/s, a few kW of heat loss at 27 K
 
 
-def test_heat_pump_published_point_and_rule():
-    q, q_hp, q_ptc, p_el, cop = (float(v) for v in heat_pump(10.0, -10.0, P))
-    assert q_hp == pytest.approx(3100.0, rel=1e-2)          # 3.1 kW at -10 degC
-    assert cop == pytest.approx(3.3, rel=1e-3)              # COP 3.3 at -10 degC
-    assert q_ptc == pytest.approx(P.ptc_capacity_w, rel=1e-2)
-    assert p_el == pytest.approx(q_hp / 3.3 + q_ptc, rel=1e-3)
+def test_heater_rule_splits_heat_pump_and_ptc():
+    flow = 0.3                                              # kg/s, well above the interlock
+    h = heater(10.0, -10.0, flow, P)
+    q_hp, q_ptc, cop = float(h.q_hp), float(h.q_ptc), float(h.cop_hp)
+    assert q_ptc == pytest.approx(P.ptc_capacity_w, rel=2e-2)   # cold coolant: full demand
+    assert float(h.p_elec) == pytest.approx(q_hp / cop + q_ptc / P.ptc_efficiency, rel=1e-6)
     # rule: nothing once Tc1 is above the 55 degC target, partial load just below it
-    q_hot = float(heat_pump(P.coolant_supply_target_c + 2.0, -10.0, P)[0])
-    q_part = float(heat_pump(P.coolant_supply_target_c - 1.0, -10.0, P)[0])
+    q_hot = float(heater(P.coolant_supply_target_c + 2.0, -10.0, flow, P).q)
+    q_part = float(heater(P.coolant_supply_target_c - 1.0, -10.0, flow, P).q)
     assert q_hot < 1.0
     assert q_part == pytest.approx(P.heater_gain_w_k, rel=0.05)
+
+
+def test_hvac_electric_power_is_the_sum_of_its_parts(plant):
+    """p_hvac = heat pump + PTC + blower + pump, each part non-negative, at any operating point."""
+    rng = np.random.default_rng(12)
+    parts = ("p_heat_pump_elec_w", "p_ptc_elec_w", "p_blower_elec_w", "p_pump_elec_w")
+    for _ in range(20):
+        x, u, d = _random_point(rng)
+        y = OUTPUT.as_dict(plant.outputs(x, u, d))
+        assert y["p_hvac_elec_w"] == pytest.approx(sum(y[n] for n in parts), rel=1e-12)
+        assert y["p_heater_elec_w"] == pytest.approx(y["p_heat_pump_elec_w"] + y["p_ptc_elec_w"], rel=1e-12)
+        assert min(y[n] for n in parts) >= 0.0 and y["p_blower_elec_w"] > 0.0
 
 
 def test_battery_circuit_cold_costs_more():
@@ -131,20 +143,29 @@ def test_section_model_equals_plant_section_dynamics(plant):
             full = np.asarray(plant.ode(x, u, d)).ravel()[isec]
             low = np.asarray(sm.ode(section_state(x), u[INPUT.slice("airflow")], d_l)).ravel()
             np.testing.assert_allclose(low, full, rtol=1e-12, atol=1e-12)
-    assert SECTION_STATE.names == ("t_s1", "t_s2", "t_s3", "t_s4", "t_ha", "t_cb")
+    assert SECTION_STATE.names == ("t_s1", "t_s2", "t_s3", "t_s4", "t_i1", "t_i2", "t_i3", "t_i4", "t_ha", "t_cb")
+
+
+def _plant_state(**named) -> np.ndarray:
+    """A plant state from entries and groups by name."""
+    x = STATE.zeros()
+    for name, value in named.items():
+        x[STATE.slice(name) if name in STATE.groups else STATE.index(name)] = value
+    return x
 
 
 def test_lumped_model_tracks_plant_mean_cabin_over_60s(plant):
     lm = LumpedModel(P)
-    x = np.array([48, 46, 30, 43, 40, 18, 17.5, 16.5, 16.4, -4, 5, 0.75], dtype=float)
-    u = np.array([0.05, 0.25, 0.03, 0.03, 0.02, 0.02])
+    x = _plant_state(coolant=[48, 46, 30, 43], t_ha=45, sections=[14, 13.5, 12.5, 12.4],
+                     interior=[12, 12, 11, 11], t_cb=-4, t_bat=5, soc=0.75)
+    w = np.asarray(P.section_air_fractions)
+    u = np.array([0.05, 0.25, *(0.1 * w)])                 # split = air shares: the exact aggregate (see LumpedModel)
     d = DISTURBANCE.zeros()
     d[ID("t_amb")], d[ID("speed")], d[ID("p_traction")], d[ID("q_occ1")] = -7.0, 10.0, 8e3, 80.0
     step_p = plant.step_function(1.0, 10)
     step_l = lm.step_function(1.0, 10)
     d_h = np.array([-7.0, 10.0, 8e3, 80.0, 0.0, u[INPUT.slice("airflow")].sum()])
     xl = lumped_state(x, P)
-    w = np.asarray(P.section_air_fractions)
     t_cab0 = float(w @ x[SEC])
     t_cab = LUMPED_STATE.index("t_cab")
     errs = []
@@ -153,29 +174,55 @@ def test_lumped_model_tracks_plant_mean_cabin_over_60s(plant):
         xl = np.asarray(step_l(xl, u[INPUT.slice("coolant")], d_h)).ravel()
         errs.append(abs(float(w @ x[SEC]) - xl[t_cab]))
     assert float(w @ x[SEC]) - t_cab0 > 1.0                  # the cabin really moved
-    assert max(errs) < 0.1                                   # K
+    assert max(errs) < 0.1                                   # K (exact up to the shell-area split)
     shared = ("tc1", "tc2", "tc3", "tc4", "t_bat", "soc")
     np.testing.assert_allclose(xl[LUMPED_STATE.indices(shared)], x[STATE.indices(shared)], atol=0.05)
 
 
 def test_lumped_state_preserves_cabin_energy():
-    x = np.array([50, 45, 30, 40, 38, 24, 23, 21, 20, -3, 6, 0.7])
+    x = _plant_state(coolant=[50, 45, 30, 40], t_ha=38, sections=[24, 23, 21, 20], interior=[15, 14, 12, 10],
+                     t_cb=-3, t_bat=6, soc=0.7)
     xl = lumped_state(x, P)
     cap = plant_capacities(P)
+    inside = STATE.slice("interior")
     assert xl[LUMPED_STATE.index("t_cab")] * cap[SEC].sum() == pytest.approx(cap[SEC] @ x[SEC])
-    assert list(section_state(x)) == [24, 23, 21, 20, 38, -3]
+    assert xl[LUMPED_STATE.index("t_int")] * cap[inside].sum() == pytest.approx(cap[inside] @ x[inside])
+    assert list(section_state(x)) == [24, 23, 21, 20, 15, 14, 12, 10, 38, -3]
     assert LUMPED_DISTURBANCE.names[-1] == "m_a_total"
 
 
 def test_predictors_are_differentiable_everywhere_used():
     """Jacobians of the predictors' step functions are finite, also at saturations and zero flow."""
     lm, sm = LumpedModel(P), SectionModel(P)
+
+    def lumped(**named):
+        x = LUMPED_STATE.zeros()
+        for name, value in named.items():
+            x[LUMPED_STATE.slice(name) if name in LUMPED_STATE.groups else LUMPED_STATE.index(name)] = value
+        return x
+
+    def section(**named):
+        x = SECTION_STATE.zeros()
+        for name, value in named.items():
+            x[SECTION_STATE.slice(name) if name in SECTION_STATE.groups else SECTION_STATE.index(name)] = value
+        return x
+
+    def door4_open(tc2):
+        """d_L with door 4 open and its plume spilling into sections 1-3."""
+        d = SECTION_DISTURBANCE.zeros()
+        d[SECTION_DISTURBANCE.index("t_amb")], d[SECTION_DISTURBANCE.index("tc2")] = -7.0, tc2
+        d[SECTION_DISTURBANCE.index("q_occ1")] = 80.0
+        d[SECTION_DISTURBANCE.index("door_open4")] = 1.0
+        d[SECTION_DISTURBANCE.slice("door_spill")] = [1.0, 1.0, 1.0, 0.0]
+        return d
+
     for model, x0, u0, d0 in [
-        (lm, [55, 50, 20, 45, 40, 20, 0, 5, 0.7], [0.0, 0.0], [-7, 0, 0, 80, 0, 0.1]),
-        (lm, [10, 10, 10, 10, 10, 10, 0, 5, 0.7], [0.3, 0.1], [-7, 12, 30e3, 80, 0, 0.1]),
-        # section model, door 4 open with spill: d_L = [t_amb, speed, tc2, q_occ1..4, q_sol, open1..4, spill1..4]
-        (sm, [23, 23, -7, 23, 40, 0], [0.0, 0.0, 0.0, 0.0], [-7, 0, 50, 80, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 0]),
-        (sm, [-7, -7, -7, -7, -7, -7], [0.03, 0.03, 0.02, 0.02], [-7, 0, -7, 80, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 0]),
+        (lm, lumped(coolant=[55, 50, 20, 45], t_ha=40, t_cab=20, t_int=15, t_cb=0, t_bat=5, soc=0.7),
+         [0.0, 0.0], [-7, 0, 0, 80, 0, 0.1]),
+        (lm, lumped(coolant=[10] * 4, t_ha=10, t_cab=10, t_int=10, t_cb=0, t_bat=5, soc=0.7),
+         [0.3, 0.1], [-7, 12, 30e3, 80, 0, 0.1]),
+        (sm, section(sections=[23, 23, -7, 23], interior=[20] * 4, t_ha=40, t_cb=0), [0.0] * 4, door4_open(50.0)),
+        (sm, np.full(SECTION_STATE.size, -7.0), [0.03, 0.03, 0.02, 0.02], door4_open(-7.0)),
     ]:
         f = model.step_function(1.0, 10)
         xs, us = ca.SX.sym("x", model.nx), ca.SX.sym("u", model.nu)

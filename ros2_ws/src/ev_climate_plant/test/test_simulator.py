@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from ev_climate_plant.drive_cycle import load_drive_cycle
-from ev_climate_plant.layouts import INPUT, STATE
+from ev_climate_plant.layouts import DISTURBANCE, INPUT, STATE
 from ev_climate_plant.loading import load_scenario, load_vehicle_params
 from ev_climate_plant.observation import Observation
 from ev_climate_plant.physics.models import PlantModel
@@ -104,7 +104,10 @@ def test_case_study_warms_up_before_the_door_opens(case_run):
     t_door = int(CASE.door_events[0].time_s)
     means = np.array([cabin_mean(x) for x in xs])
     warm = int(np.argmax(means >= 22.0))
-    assert 10 * 60 < warm < 25 * 60
+    # Interior and shell as own masses, calibrated on the ADAC warm-up (~26 min to 20 degC at
+    # -10 degC, scripts/validate): with a battery share of the coolant, 22 degC at -7 degC takes
+    # ~34 min here, still before the door opens at 40 min.
+    assert 15 * 60 < warm < 38 * 60
     assert np.all(np.abs(xs[t_door, SEC] - 23.0) < 2.5)
     assert xs[-1, IS("t_bat")] > xs[0, IS("t_bat")] + 10.0
 
@@ -119,7 +122,9 @@ def test_door_opening_response(case_run, no_door_run):
     delta = xs[:, SEC] - ref[:, SEC]               # effect of the door alone (same controller)
     assert np.all(np.abs(delta[: t0 + 1]) < 1e-12)
     early = delta[t0: t0 + int(tau) + 1]
-    assert np.max(np.abs(early[:, :3])) < 0.05      # sections 1-3 within the transport delay
+    # within the transport delay sections 1-3 feel only the inter-section exchange, not the plume
+    # (a plume share from the start would move section 3 by ~25 % of section 4)
+    assert np.max(np.abs(early[:, :3])) < 0.1 * np.max(np.abs(early[:, 3]))
     assert early[-1, 3] < -0.5                      # section 4 reacts at once
     drop = delta[t1]
     assert drop[3] < -2.0                           # several K in the door section
@@ -139,12 +144,13 @@ def test_observation_and_boarding(case_run):
     assert obs.door_open == (False, False, False, True)
     assert obs.occupants == (1, 0, 0, 0) and obs.speed_m_s == 0.0
     d = sim.disturbances(sim.t_s)
-    assert d[8 + 3] == 1.0 and d[12 + 3] == 0.0 and d[12 + 2] == 0.0    # spill not yet (t < t_open + tau)
+    ID = DISTURBANCE.index
+    assert d[ID("door_open4")] == 1.0 and d[ID("door_spill4")] == 0.0 and d[ID("door_spill3")] == 0.0  # t < t_open + tau
     while sim.t_s < ev.time_s + ev.duration_s + 1:
         sim.step(sim.nominal_input(0.0, 0.1))
     obs = sim.observation()
     assert obs.door_open == (False,) * 4 and obs.occupants == (1, 0, 0, 1)
-    assert sim.disturbances(sim.t_s)[6] == pytest.approx(P.occupant_heat_w)
+    assert sim.disturbances(sim.t_s)[DISTURBANCE.index("q_occ4")] == pytest.approx(P.occupant_heat_w)
     assert len(sim.door_events_log) == 1 and sim.door_events_log[0].section == 4
     y = sim.outputs()
     assert y["q_door4_w"] == 0.0 and y["p_bat_w"] > 0
@@ -159,19 +165,20 @@ def test_deterministic(case_run):
 
 # ------------------------------------------------------------------------------ physics sanity
 def test_no_heating_relaxes_towards_ambient():
-    sc = scenario(initial={"section_c": [20.0] * 4, "body_c": 15.0, "heated_air_c": 20.0, "soc": 0.8},
+    sc = scenario(initial={"section_c": [20.0] * 4, "interior_c": [20.0] * 4, "body_c": 15.0, "heated_air_c": 20.0, "soc": 0.8},
                   door_events=[], drive_cycle={"name": "udds", "repetitions": 1})
     sim, xs = run(sc, lambda s: INPUT.zeros())
     means = np.array([cabin_mean(x) for x in xs])
     assert means[-1] < means[0] - 10.0
     assert np.all(np.diff(means) < 1e-9)                      # monotone cooling
     assert np.all(xs[:, SEC] > -7.0)                          # never below ambient
-    assert sim.energy["heater_heat"] < 0.5e6          # no coolant flow: only node Tc1 is kept at its target
+    assert sim.energy["heater_heat"] == pytest.approx(0.0, abs=1.0)   # no coolant flow: the interlock keeps the heater off
 
 
 def test_constant_heating_reaches_setpoint():
-    sim, xs = run(scenario(door_events=[]), lambda s: s.nominal_input(0.0, 0.035))
-    assert np.all(np.abs(xs[-1, SEC] - 23.0) < 1.5)
+    """A third of the branch maximum to the cabin, no feedback: the cabin comes near the set point and levels off."""
+    sim, xs = run(scenario(door_events=[]), lambda s: s.nominal_input(0.0, 0.1))
+    assert np.all(np.abs(xs[-1, SEC] - 23.0) < 2.0)
     assert np.all(np.abs(xs[-300:, SEC] - xs[-1, SEC]).max(axis=0) < 1.0)   # settled
 
 

@@ -12,7 +12,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 
 from ev_climate_msgs.msg import (
-    BatteryState, CabinState, CoolantFlowCommand, CoolantState, SectionAirflowCommand, VehicleState,
+    BatteryState, CabinState, CoolantFlowCommand, CoolantState, EnergyState, SectionAirflowCommand, VehicleState,
 )
 from ev_climate_plant.layouts import INPUT, OUTPUT, STATE
 from ev_climate_plant.observation import Observation
@@ -21,7 +21,7 @@ from .topics import STATE_KINDS
 
 __all__ = [
     "STATE_MESSAGE_TYPES", "FRAME_ID", "to_time", "to_seconds", "stamp_ns", "all_finite",
-    "plant_messages", "observation_from_messages", "coolant_command", "airflow_command",
+    "plant_messages", "energy_message", "observation_from_messages", "coolant_command", "airflow_command",
     "coolant_flows", "airflow_flows", "StepAssembler",
 ]
 
@@ -30,7 +30,7 @@ STATE_MESSAGE_TYPES: dict[str, type] = dict(zip(STATE_KINDS, (CabinState, Coolan
 FRAME_ID = "ev"  # header.frame_id of every plant message
 
 _X = STATE.index
-_SECTIONS = STATE.slice("sections")
+_SECTIONS, _INTERIOR = STATE.slice("sections"), STATE.slice("interior")
 
 
 def to_time(t_s: float) -> Time:
@@ -62,6 +62,7 @@ def plant_messages(sim) -> tuple[CabinState, CoolantState, BatteryState, Vehicle
     stamp = to_time(sim.t_s)
     cabin = CabinState(
         section_temperature_c=[float(v) for v in x[_SECTIONS]],
+        interior_temperature_c=[float(v) for v in x[_INTERIOR]],
         mean_air_temperature_c=y["t_cab_c"],
         body_temperature_c=float(x[_X("t_cb")]),
         heated_air_temperature_c=float(x[_X("t_ha")]),
@@ -93,6 +94,20 @@ def plant_messages(sim) -> tuple[CabinState, CoolantState, BatteryState, Vehicle
     return cabin, coolant, battery, vehicle
 
 
+def energy_message(sim) -> EnergyState:
+    """The HVAC power split and heater heats of the simulator's current step (``sim``: PlantSimulator)."""
+    y = sim.outputs()
+    msg = EnergyState(
+        heat_pump_electric_power_w=y["p_heat_pump_elec_w"], ptc_electric_power_w=y["p_ptc_elec_w"],
+        blower_electric_power_w=y["p_blower_elec_w"], pump_electric_power_w=y["p_pump_elec_w"],
+        heat_pump_heat_w=y["q_heat_pump_w"], ptc_heat_w=y["q_ptc_w"],
+        door_heat_loss_energy_j=sim.energy["door_loss"],
+    )
+    msg.header.stamp = to_time(sim.t_s)
+    msg.header.frame_id = FRAME_ID
+    return msg
+
+
 def observation_from_messages(cabin: CabinState, coolant: CoolantState, battery: BatteryState,
                               vehicle: VehicleState) -> Observation:
     """Rebuild the controllers' Observation from one step's four state messages."""
@@ -100,6 +115,7 @@ def observation_from_messages(cabin: CabinState, coolant: CoolantState, battery:
     x[STATE.slice("coolant")] = [coolant.tc1_c, coolant.tc2_c, coolant.tc3_c, coolant.tc4_c]
     x[_X("t_ha")] = cabin.heated_air_temperature_c
     x[_SECTIONS] = cabin.section_temperature_c
+    x[_INTERIOR] = cabin.interior_temperature_c
     x[_X("t_cb")] = cabin.body_temperature_c
     x[_X("t_bat")] = battery.temperature_c
     x[_X("soc")] = battery.soc

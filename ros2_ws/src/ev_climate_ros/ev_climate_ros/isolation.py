@@ -2,6 +2,11 @@
 
 A domain id is leased with an exclusive file lock, so two runs (or two test processes) on one
 machine never share a domain while both are alive; the lock vanishes with the process.
+
+The project leases only ids in ``LEASED_DOMAIN_IDS`` (101..231), so a user who picks an id in
+0..100 for their own ROS 2 work never meets a run or test of this project there. Asked for a
+particular id (``scripts/graph --domain-id N``), the lease takes exactly that one, or refuses
+while another run of the project holds it.
 """
 from __future__ import annotations
 
@@ -16,8 +21,10 @@ from pathlib import Path
 import rclpy
 from rclpy.context import Context
 
-# Fast DDS accepts domain ids 0..232 (port arithmetic); 0 is the ROS default, so leave it to others.
-_DOMAIN_IDS = range(1, 232)
+# Fast DDS accepts domain ids 0..232 (port arithmetic); 0 is the ROS default and 1..100 are left to
+# users (README "Choosing a DDS domain"), so the project's own runs and tests lease from the rest.
+LEASED_DOMAIN_IDS = range(101, 232)
+MAX_DOMAIN_ID = 232
 _LOCK_DIR = Path(tempfile.gettempdir()) / "ev_climate_domains"
 
 
@@ -35,20 +42,38 @@ class DomainLease:
             self._lock_file = None
 
 
-def lease_domain_id() -> DomainLease:
-    """Lease a free domain id, trying them in a random order; raises RuntimeError if none is free."""
+def _try_lock(domain_id: int) -> DomainLease | None:
+    lock_file = open(_LOCK_DIR / f"{domain_id}.lock", "w")
+    try:
+        fcntl.flock(lock_file, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        lock_file.close()
+        return None
+    return DomainLease(domain_id, lock_file)
+
+
+def lease_domain_id(domain_id: int | None = None) -> DomainLease:
+    """Lease ``domain_id``, or a free id of ``LEASED_DOMAIN_IDS`` in a random order.
+
+    Raises:
+        RuntimeError: the asked-for id is held by another run, or no id is free.
+    """
     _LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    candidates = list(_DOMAIN_IDS)
+    if domain_id is not None:
+        if not 0 <= domain_id <= MAX_DOMAIN_ID:
+            raise RuntimeError(f"domain id {domain_id} is not valid (expected 0..{MAX_DOMAIN_ID})")
+        lease = _try_lock(domain_id)
+        if lease is None:
+            raise RuntimeError(f"domain id {domain_id} is in use by another run of this project; "
+                               "choose another or omit it to lease a free one")
+        return lease
+    candidates = list(LEASED_DOMAIN_IDS)
     random.shuffle(candidates)
-    for domain_id in candidates:
-        lock_file = open(_LOCK_DIR / f"{domain_id}.lock", "w")
-        try:
-            fcntl.flock(lock_file, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            lock_file.close()
-            continue
-        return DomainLease(domain_id, lock_file)
-    raise RuntimeError(f"no free ROS domain id in {_DOMAIN_IDS.start}..{_DOMAIN_IDS.stop - 1}")
+    for candidate in candidates:
+        lease = _try_lock(candidate)
+        if lease is not None:
+            return lease
+    raise RuntimeError(f"no free ROS domain id in {LEASED_DOMAIN_IDS.start}..{LEASED_DOMAIN_IDS.stop - 1}")
 
 
 def isolated_environ(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str]:

@@ -1,7 +1,8 @@
 """Topic names and QoS profiles of the graph, written once.
 
-The plant publishes the four state topics of each step, ``/clock``, the door events and
-``/diagnostics``; the controller layers answer on the command topics and publish their status.
+The plant publishes the four state topics of each step, the HVAC power split (``/plant/energy``),
+``/clock``, the door events and ``/diagnostics``; the controller layers answer on the command
+topics and publish their status.
 Every node, test and tool takes the names and profiles from here.
 """
 from __future__ import annotations
@@ -10,7 +11,8 @@ from types import MappingProxyType
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-__all__ = ["TOPICS", "STATE_KINDS", "STATE_QOS", "DOOR_QOS", "COMMAND_QOS", "CLOCK_QOS", "DIAGNOSTICS_QOS"]
+__all__ = ["TOPICS", "STATE_KINDS", "STATE_QOS", "DOOR_QOS", "COMMAND_QOS", "CLOCK_QOS", "DIAGNOSTICS_QOS", "READY_QOS",
+           "SERVICES", "EVENT_QOS"]
 
 # The four state messages the plant publishes per step, all stamped with the step's time.
 STATE_KINDS: tuple[str, ...] = ("cabin", "coolant", "battery", "vehicle")
@@ -18,16 +20,34 @@ STATE_KINDS: tuple[str, ...] = ("cabin", "coolant", "battery", "vehicle")
 TOPICS = MappingProxyType({
     "cabin": "/plant/cabin", "coolant": "/plant/coolant", "battery": "/plant/battery",
     "vehicle": "/plant/vehicle", "door": "/plant/door",
+    "energy": "/plant/energy",  # HVAC power split (EnergyState), for analysis; no controller needs it
     "coolant_cmd": "/control/coolant_flows", "airflow_cmd": "/control/section_airflows",
     "status": "/control/status",
     "clock": "/clock", "diagnostics": "/diagnostics",
+    # The set point every controller follows, and every call of a plant service (accepted or not).
+    "setpoint": "/plant/setpoint", "events": "/plant/events",
+    # The announced door schedule (V2X / dispatch preview), latched (EVENT_QOS).
+    "door_schedule": "/plan/door_schedule",
+})
+
+# The plant's services (README "Services"): door, set point, pause/resume (std_srvs/SetBool), reset
+# (std_srvs/Trigger).
+SERVICES = MappingProxyType({
+    "set_door": "/plant/set_door", "set_cabin_setpoint": "/plant/set_cabin_setpoint",
+    "pause": "/plant/pause", "reset": "/plant/reset",
 })
 
 STATE_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 # Late joiners (a controller or recorder started after a door opened) still get the door history.
 DOOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# The same latched history for the set point and the service events.
+EVENT_QOS = DOOR_QOS
 COMMAND_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 # rclpy's default for a plain depth (reliable, keep last 10).
 CLOCK_QOS = QoSProfile(depth=10)
 DIAGNOSTICS_QOS = QoSProfile(depth=10)
+# Each node's readiness (a DiagnosticStatus on /diagnostics): the last one kept for late joiners.
+# A transient-local reader matches only these writers, not the plant's volatile counters.
+READY_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -14,7 +14,7 @@ from ev_climate_plant.scenario import Scenario
 from ev_climate_plant.simulator import PlantSimulator
 from ev_climate_ros.conversions import (
     STATE_MESSAGE_TYPES, StepAssembler, airflow_command, airflow_flows, coolant_command, coolant_flows,
-    observation_from_messages, plant_messages, stamp_ns, to_seconds, to_time,
+    energy_message, observation_from_messages, plant_messages, stamp_ns, to_seconds, to_time,
 )
 from ev_climate_ros.topics import STATE_KINDS
 
@@ -106,3 +106,16 @@ def test_step_assembler_close_forgets_the_step_and_older_parts() -> None:
     assert assembler.last_done_ns == 2_000_000_000
     late = _state_messages(1.0)
     assert all(assembler.add(kind, late[kind]) is None for kind in STATE_KINDS)
+
+
+def test_energy_message_splits_the_hvac_power_of_the_same_step(sim_at_open_door) -> None:
+    """The four consumers sum to VehicleState.hvac_power_w, the two heats to CoolantState's heater heat."""
+    sim = sim_at_open_door
+    energy = over_the_wire(energy_message(sim))
+    _cabin, coolant, _battery, vehicle = plant_messages(sim)
+    assert energy.header.stamp == vehicle.header.stamp
+    parts = (energy.heat_pump_electric_power_w, energy.ptc_electric_power_w, energy.blower_electric_power_w,
+             energy.pump_electric_power_w)
+    assert min(parts) >= 0 and sum(parts) == pytest.approx(vehicle.hvac_power_w, rel=1e-12)
+    assert energy.heat_pump_heat_w + energy.ptc_heat_w == pytest.approx(coolant.heat_pump_heat_w, rel=1e-12)
+    assert energy.door_heat_loss_energy_j > 0  # the door of section 4 has been open for 1 s

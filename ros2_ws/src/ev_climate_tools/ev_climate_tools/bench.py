@@ -97,14 +97,19 @@ def bench_scenario(scenario: Any, duration_s: float = BENCH_S) -> Any:
     data.update(duration_s=duration_s,
                 door_events=[dict(time_s=DOOR_OPEN_S, duration_s=DOOR_DURATION_S, section=4,
                                   passengers_boarding=1)],
-                initial=dict(section_c=[22.5] * 4, body_c=12.0, heated_air_c=40.0,
+                initial=dict(section_c=[22.5] * 4, interior_c=[22.0] * 4, body_c=12.0, heated_air_c=40.0,
                              coolant_c=[50.0, 45.0, 40.0, 45.0], battery_c=14.0, soc=0.8))
     return Scenario.model_validate(data)
 
 
-#: Closed loops of the layer benchmark: label -> solver of (upper, lower), True = plain.
-LOOPS = {"fast": (False, False), "plain": (True, True),
-         "upper_fast": (False, True), "lower_fast": (True, False)}
+#: Solver options of the layer benchmark: the fast path (HPIPM called directly, each layer's
+#: defaults), the previous fast path (same real-time iteration, HPIPM through CasADi's
+#: ``conic`` with its settings then: balance, 1e-4) and plain IPOPT.
+SOLVERS = {"fast": {}, "conic": {"qp_interface": "conic", "hpipm_mode": "balance", "qp_tol": 1e-4},
+           "plain": {"plain": True}}
+#: Closed loops of the layer benchmark: label -> solver of (upper, lower).
+LOOPS = {"fast": ("fast", "fast"), "conic": ("conic", "conic"), "plain": ("plain", "plain"),
+         "upper_fast": ("fast", "plain"), "lower_fast": ("plain", "fast")}
 
 
 def layer_benchmark(vehicle: Any, scenario: Any, until_s: float | None, log) -> dict:
@@ -119,23 +124,28 @@ def layer_benchmark(vehicle: Any, scenario: Any, until_s: float | None, log) -> 
     from ev_climate_mpc.closed_loop import run_closed_loop
 
     runs, walls = {}, {}
-    for label, (up_plain, lo_plain) in LOOPS.items():
+    for label, (up, lo) in LOOPS.items():
         log(f"closed loop, hierarchical, {label} ...")
         t0 = time.perf_counter()
         runs[label] = run_closed_loop("hierarchical", vehicle, scenario, until_s=until_s,
-                                      upper_solver={"plain": up_plain},
-                                      lower_solver={"plain": lo_plain})
+                                      upper_solver=SOLVERS[up], lower_solver=SOLVERS[lo])
         walls[label] = time.perf_counter() - t0
     costs = {k: closed_loop_costs(r, vehicle, scenario) for k, r in runs.items()}
     out: dict[str, Any] = {}
     for layer in ("upper", "lower"):
-        fast, plain = runs["fast"], runs["plain"]
+        fast, plain, conic = runs["fast"], runs["plain"], runs["conic"]
         idx_f, idx_p = _solve_steps(fast, layer), _solve_steps(plain, layer)
+        idx_c = _solve_steps(conic, layer)
         st = _stats_ms(fast[f"{layer}_solve_time_s"][idx_f])
         st_p = _stats_ms(plain[f"{layer}_solve_time_s"][idx_p])
+        st_c = _stats_ms(conic[f"{layer}_solve_time_s"][idx_c])
         c_p = costs["plain"][layer]
         c_alone, c_both = costs[f"{layer}_fast"][layer], costs["fast"][layer]
         out[layer] = {**st, "plain_median_ms": st_p["median_ms"], "plain_p99_ms": st_p["p99_ms"],
+                      "conic_median_ms": st_c["median_ms"], "conic_p99_ms": st_c["p99_ms"],
+                      "speedup_vs_conic": st_c["median_ms"] / st["median_ms"],
+                      "conic_closed_loop_cost_rel_diff": _rel(costs["conic"][layer], c_p),
+                      "conic_fallbacks": int(conic[f"{layer}_fallback_count"][-1]),
                       "speedup_vs_plain": st_p["median_ms"] / st["median_ms"],
                       "closed_loop_cost_rel_diff": _rel(c_alone, c_p),
                       "closed_loop_cost_rel_diff_both_fast": _rel(c_both, c_p),
@@ -149,7 +159,8 @@ def layer_benchmark(vehicle: Any, scenario: Any, until_s: float | None, log) -> 
     window = f"first {until_s:g} s of " if until_s else ""
     out["method"] = (f"closed loops over the {window}bench scenario ({scenario.duration_s:g} s, "
                      f"door 4 open at {DOOR_OPEN_S:g} s for {DOOR_DURATION_S:g} s); times: "
-                     "every solve of the all-fast and the all-plain loop; cost diff of a "
+                     "every solve of the all-fast (HPIPM direct), all-conic (previous path: "
+                     "HPIPM through CasADi conic) and all-plain loop; cost diff of a "
                      "layer: loop with only that layer fast vs the all-plain loop")
     return out
 
@@ -228,7 +239,9 @@ def machine() -> str:
                 break
     except OSError:
         pass
-    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()}"
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+            f"{platform.system()}, load average {load:.1f} at start")
 
 
 def table(result: dict) -> str:
@@ -244,6 +257,16 @@ def table(result: dict) -> str:
                      f"{r['plain_median_ms']:10.2f} {r['speedup_vs_plain']:7.1f}x "
                      f"{100 * r['closed_loop_cost_rel_diff']:9.3f}% "
                      f"{100 * r['closed_loop_cost_rel_diff_both_fast']:9.3f}%")
+    lines += ["", "previous fast path (same RTI, HPIPM through CasADi conic), same run:",
+              f"{'layer':<6} {'median':>8} {'p99':>8} {'direct med':>11} {'direct p99':>11} "
+              f"{'gain':>6} {'cost diff':>10} {'fallbacks':>10}"]
+    for layer in ("upper", "lower"):
+        r = result[layer]
+        lines.append(f"{layer:<6} {r['conic_median_ms']:8.2f} {r['conic_p99_ms']:8.2f} "
+                     f"{r['median_ms']:11.2f} {r['p99_ms']:11.2f} "
+                     f"{r['speedup_vs_conic']:5.2f}x "
+                     f"{100 * r['conic_closed_loop_cost_rel_diff']:9.3f}% "
+                     f"{r['conic_fallbacks']:10d}")
     lines += ["", "(times in ms per control step)", "", "horizon  " + "  ".join(
         f"{n:>7}" for n in HORIZONS)]
     for layer in ("upper", "lower"):
@@ -251,10 +274,12 @@ def table(result: dict) -> str:
         lines.append(f"{layer:<8} " + "  ".join(f"{h[str(n)]:7.2f}" for n in HORIZONS))
     lines.append(f"plant simulator, {result['plant_simulation_s']:.2f} s wall for the case study")
     if "real_time_factor" in result:
-        lines += ["", f"{'controller':<14} {'RTF multi-process':>18} {'RTF in-process':>15}"]
+        lines += ["", f"{'controller':<14} {'RTF multi-process':>18} {'RTF in-process':>15} "
+                  f"{'multi-process, SingleThreadedExecutor':>38}"]
         for c, v in result["real_time_factor"].items():
             lines.append(f"{c:<14} {v.get('multi_process', float('nan')):18.1f} "
-                         f"{v.get('in_process', float('nan')):15.1f}")
+                         f"{v.get('in_process', float('nan')):15.1f} "
+                         f"{v.get('multi_process_single_executor', float('nan')):38.1f}")
         lines.append(f"case study wall time (multi-process): {result['case_study_wall_s']:.1f} s")
         lines.append("peak RSS [MB]: " + ", ".join(f"{k} {v}" for k, v in
                                                    result["peak_rss_mb"].items()))
@@ -275,7 +300,8 @@ def main(argv: list[str] | None = None) -> int:
     vehicle, scenario = load_vehicle_params(), load_scenario()
     from ev_climate_mpc.upper_ocp import UpperOcp
     t0 = time.perf_counter()
-    backend = UpperOcp(vehicle, scenario).ocp.backend
+    up = UpperOcp(vehicle, scenario).ocp
+    backend = f"{up.backend}; QP: {up.qp_backend}"
     result: dict[str, Any] = {"machine": machine(), "backend": backend,
                               "setup_s": time.perf_counter() - t0}
     result.update(layer_benchmark(vehicle, bench_scenario(scenario), args.until, log))

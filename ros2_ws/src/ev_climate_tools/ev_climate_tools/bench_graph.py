@@ -6,6 +6,7 @@ Measurements only: nothing is asserted.
 """
 from __future__ import annotations
 
+import os
 import tempfile
 import threading
 import time
@@ -54,9 +55,14 @@ def _node_name(cmdline: list[str]) -> str:
     return ""
 
 
+#: Controllers whose multi-process graph is also run on the SingleThreadedExecutor.
+SINGLE_EXECUTOR_CONTROLLERS = ("hierarchical",)
+
+
 def graph_runs(controllers: tuple[str, ...], log) -> tuple[dict, float, dict]:
-    """Real-time factors per controller (multi-process, in-process), the wall time of the
-    multi-process case study [s] and the peak RSS per node [MB]."""
+    """Real-time factors per controller (multi-process, in-process; multi-process on the
+    SingleThreadedExecutor too for ``SINGLE_EXECUTOR_CONTROLLERS``), the wall time of the
+    multi-process case study [s] (default executor) and the peak RSS per node [MB]."""
     from ev_climate_tools import case_study as cs
 
     rtf: dict[str, dict[str, float]] = {c: {} for c in controllers}
@@ -80,6 +86,25 @@ def graph_runs(controllers: tuple[str, ...], log) -> tuple[dict, float, dict]:
                     total += wall
                     rss.update({f"{controller}/{k}": round(v, 1)
                                 for k, v in sampler.peak_mb.items()})
+        # the node processes' previous executor, same run: the events executor's gain
+        from ev_climate_ros.runtime import EXECUTOR_ENV
+        plan = cs.make_plan(cs.parse_args(["--out", str(Path(tmp) / "out")]))
+        for controller in SINGLE_EXECUTOR_CONTROLLERS:
+            stage = Path(tmp) / f"single_executor_{controller}"
+            stage.mkdir()
+            log(f"case study, {controller}, multi_process, SingleThreadedExecutor ...")
+            previous = os.environ.get(EXECUTOR_ENV)
+            os.environ[EXECUTOR_ENV] = "single"  # inherited by the node processes
+            try:
+                t0 = time.perf_counter()
+                cs.run_multi_process(plan, controller, stage, lambda _t: None)
+                rtf[controller]["multi_process_single_executor"] = (
+                    plan.duration_s / (time.perf_counter() - t0))
+            finally:
+                if previous is None:
+                    os.environ.pop(EXECUTOR_ENV, None)
+                else:
+                    os.environ[EXECUTOR_ENV] = previous
     import resource
     rss["bench (in-process runs)"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
                                            / 1024, 1)

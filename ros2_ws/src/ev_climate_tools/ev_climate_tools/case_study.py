@@ -1,6 +1,6 @@
 """The paper's case study as one command: every controller on one scenario, recorded, analysed.
 
-``run-case-study [--scenario FILE] [--vehicle FILE] [--out DIR] [--controllers a,b,c] [--in-process]``
+``run-case-study [--scenario FILE] [--vehicle FILE] [--out DIR] [--controllers a,b,c] [--window S] [--in-process]``
 
 Each controller run is a real ROS 2 graph on a DDS domain of its own (localhost-only): by default
 one child process per node (plant, controller layers, recorder), supervised — if one dies, the
@@ -11,11 +11,9 @@ Ctrl-C the bags of what ran are kept (closed, readable), without metrics.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import shutil
 import signal
-import subprocess
 import sys
 import time
 from dataclasses import dataclass
@@ -23,12 +21,13 @@ from pathlib import Path
 
 import yaml
 
-from ev_climate_mpc.tuning import load_tuning
-from ev_climate_plant.loading import load_scenario, load_vehicle_params
+from ev_climate_bag.records import BagError
 from ev_climate_plant.scenario import scenario_to_dict
-from ev_climate_plant.validation import ConfigError
 
-from .graph import CONTROLLER_LAYERS, NodeSpec, controller_nodes, plant_node
+from .graph import CONTROLLER_LAYERS, NodeSpec, bag_custom_data, controller_nodes, load_run_inputs, plant_node
+from .metrics import DEFAULT_WINDOW_S
+from .supervisor import Child
+from .supervisor import GraphWatcher as ClockWatcher
 from .usage import UsageError
 
 DEFAULT_OUT = "results/case_study"
@@ -52,6 +51,7 @@ class RunPlan:
     duration_s: float
     custom_data: dict[str, str]
     scenario_dict: dict
+    window_s: float = DEFAULT_WINDOW_S  # recovery window W of the metrics [s]
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -65,6 +65,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--in-process", action="store_true", help="all nodes on one executor in this process")
     parser.add_argument("--timeout", type=float, default=1800.0, metavar="S",
                         help="wall-clock limit per controller run [s] (default 1800)")
+    parser.add_argument("--window", type=float, default=DEFAULT_WINDOW_S, metavar="S",
+                        help=f"recovery window W of the metrics [s] (default {DEFAULT_WINDOW_S:g}); every door "
+                             "event's t_c + W must lie within the scenario")
     return parser.parse_args(argv)
 
 
@@ -79,90 +82,29 @@ def make_plan(args: argparse.Namespace) -> RunPlan:
         raise UsageError(f"--controllers: '{args.controllers}' names a controller twice")
     if not args.timeout > 0:
         raise UsageError(f"--timeout: {args.timeout} is not valid (expected a positive number of seconds)")
-    try:
-        scenario = load_scenario(args.scenario)
-        load_vehicle_params(args.vehicle)
-        tuning = load_tuning(args.tuning)
-    except ConfigError as exc:
-        raise UsageError(str(exc)) from None
+    scenario, vehicle, tuning = load_run_inputs(args.scenario, args.vehicle, args.tuning)
+    if not args.window > 0:
+        raise UsageError(f"--window: {args.window} is not valid (expected a positive number of seconds)")
+    for event in scenario.door_events:  # a recovery window cut short would be refused after the run
+        t_close = event.time_s + event.duration_s
+        if t_close + args.window > scenario.duration + 1e-9:
+            raise UsageError(f"--window: the recovery window of the door event at {event.time_s:g} s ends at "
+                             f"{t_close + args.window:g} s, after the scenario's {scenario.duration:g} s "
+                             f"(expected --window <= {scenario.duration - t_close:g} s or a longer duration_s)")
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out: '{out}' exists and is not a directory (expected a directory to write results to)")
     scenario_dict = scenario_to_dict(scenario)
-    custom_data = {"scenario_yaml": yaml.safe_dump(scenario_dict, sort_keys=False),
-                   "cabin_setpoint_c": repr(float(scenario.setpoints.cabin_c)),
-                   "tuning_yaml": yaml.safe_dump(json.loads(json.dumps(tuning)), sort_keys=False)}  # tuples -> lists
+    custom_data = bag_custom_data(scenario, vehicle, tuning)
     return RunPlan(scenario_file=str(Path(args.scenario).resolve()) if args.scenario else "",
                    vehicle_file=str(Path(args.vehicle).resolve()) if args.vehicle else "",
                    tuning_file=str(Path(args.tuning).resolve()) if args.tuning else "",
                    controllers=controllers, out=out, in_process=args.in_process, timeout_s=args.timeout,
-                   duration_s=scenario.duration, custom_data=custom_data, scenario_dict=scenario_dict)
+                   duration_s=scenario.duration, custom_data=custom_data, scenario_dict=scenario_dict,
+                   window_s=args.window)
 
 
 # ---------------------------------------------------------------------------- multi-process
-class Child:
-    """A supervised child process running one node's ``main()``."""
-
-    def __init__(self, spec: NodeSpec, args: list[str], env: dict[str, str], log_path: Path) -> None:
-        self.name = spec.name
-        self.log_path = log_path
-        self._log = open(log_path, "w")
-        # A session of its own: Ctrl-C reaches the runner only, which stops children in order.
-        self.process = subprocess.Popen([sys.executable, "-m", spec.module, *args], env=env,
-                                        stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True)
-
-    def poll(self) -> int | None:
-        return self.process.poll()
-
-    def stop(self, timeout_s: float = 10.0) -> int:
-        """SIGINT, then SIGKILL after ``timeout_s``; returns the exit code."""
-        if self.process.poll() is None:
-            self.process.send_signal(signal.SIGINT)
-            try:
-                self.process.wait(timeout_s)
-            except subprocess.TimeoutExpired:
-                self.process.kill()
-                self.process.wait()
-        self._log.close()
-        return self.process.returncode
-
-    def tail(self, lines: int = 3) -> str:
-        text = self.log_path.read_text(errors="replace").strip().splitlines()
-        return " | ".join(text[-lines:])
-
-
-class ClockWatcher:
-    """Follows the run's /clock for the progress bar, on the run's own domain."""
-
-    def __init__(self, domain_id: int) -> None:
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.node import Node
-        from rclpy.qos import qos_profile_sensor_data
-        from rosgraph_msgs.msg import Clock
-
-        from ev_climate_ros.topics import TOPICS
-
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = Node("case_study_progress", context=self.context)
-        self.sim_time_s = 0.0
-        self.node.create_subscription(Clock, TOPICS["clock"], self._on_clock, qos_profile_sensor_data)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-
-    def _on_clock(self, msg) -> None:
-        self.sim_time_s = msg.clock.sec + msg.clock.nanosec * 1e-9
-
-    def spin(self, timeout_s: float) -> None:
-        self.executor.spin_once(timeout_sec=timeout_s)
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.context.try_shutdown()
-
-
 def _recorder_args(bag_dir: Path, custom_data_file: Path) -> list[str]:
     return ["--out", str(bag_dir), "--use-sim-time", "--custom-data-file", str(custom_data_file)]
 
@@ -261,11 +203,18 @@ def run_in_process(plan: RunPlan, controller: str, stage: Path, progress) -> Non
 def _analyse(plan: RunPlan, stage: Path) -> dict:
     from .metrics import build_metrics
     from .report import write_report
+    from .run_checks import check_runs
+    from .scenario_summary import is_paper_scenario
     from .trajectory import load_run
 
     runs = {c: load_run(stage / c) for c in plan.controllers}
-    metrics = build_metrics(runs, plan.scenario_dict, {c: c for c in plan.controllers})
-    write_report(stage, runs, metrics)
+    try:
+        check_runs(list(runs.values()), plan.window_s)  # a finished run passes; else nothing is reported
+    except BagError as err:
+        raise RunFailed(str(err)) from None
+    metrics = build_metrics(runs, plan.scenario_dict, {c: c for c in plan.controllers}, plan.window_s,
+                            paper_scenario=is_paper_scenario(plan.scenario_dict))
+    write_report(stage, runs, metrics, plan.window_s)
     return metrics
 
 
@@ -323,13 +272,17 @@ def run_study(plan: RunPlan) -> dict:
 
 
 def _summary(metrics: dict) -> str:
+    from .metrics import NOT_SIGNIFICANT
+
     lines = []
     for key, paper in metrics["paper_pct"].items():
         ours = metrics["reductions_pct"].get(key, {})
         for baseline, value in paper.items():
             got = ours.get(baseline)
-            got_text = "n/a" if got is None else f"{got:6.1f} %"
-            lines.append(f"  {key:<22} {baseline:<16} ours {got_text:>8}   paper {value:6.2f} %")
+            reason = ours.get(f"{baseline}_reason") or ""
+            got_text = (NOT_SIGNIFICANT if reason.startswith(NOT_SIGNIFICANT) else "n/a") if got is None else f"{got:6.1f} %"
+            paper_text = f"   paper {value:6.2f} %" if metrics.get("compare_with_paper") else ""
+            lines.append(f"  {key:<22} {baseline:<16} ours {got_text:>15}{paper_text}")
     return "\n".join(lines)
 
 
@@ -355,7 +308,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"case study done in {time.monotonic() - started:.1f} s wall: {plan.out}/metrics.json, report.md, "
           "readme_tables.md, figures/")
     if "reductions_pct" in metrics and metrics["reductions_pct"]:
-        print("hierarchical reductions vs the baselines (ours | paper):")
+        print("hierarchical reductions vs the baselines (ours | paper):" if metrics.get("compare_with_paper")
+              else "hierarchical reductions vs the baselines (not the paper's scenario: no paper comparison):")
         print(_summary(metrics))
     return 0
 

@@ -5,13 +5,16 @@ nodes on one executor), so both start exactly the same graph.
 """
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
+
+import yaml
 
 # The layers (one node each) of every controller, defined once beside make_layer.
 from ev_climate_mpc.registry import CONTROLLER_LAYERS
 from ev_climate_ros.topics import STATE_KINDS, TOPICS
 
-__all__ = ["CONTROLLER_LAYERS", "NodeSpec", "controller_nodes", "plant_node"]
+__all__ = ["CONTROLLER_LAYERS", "NodeSpec", "controller_nodes", "plant_node", "bag_custom_data", "load_run_inputs"]
 
 STATE_TOPICS = tuple(TOPICS[kind] for kind in STATE_KINDS)
 COMMAND_TOPICS = (TOPICS["coolant_cmd"], TOPICS["airflow_cmd"])
@@ -19,11 +22,16 @@ COMMAND_TOPICS = (TOPICS["coolant_cmd"], TOPICS["airflow_cmd"])
 
 @dataclass(frozen=True)
 class NodeSpec:
-    """One node of the graph: a module with a ``main()`` and its ROS parameters."""
+    """One node of the graph: a module with a ``main()``, its own arguments and its ROS parameters."""
 
     name: str
     module: str
     parameters: dict[str, object] = field(default_factory=dict)
+    args: tuple[str, ...] = ()  # the module's own options, before --ros-args (e.g. the recorder's --out)
+
+    def command_line(self) -> list[str]:
+        """The module's arguments: its own options, then ``--ros-args`` (node name, parameters)."""
+        return [*self.args, *self.ros_args()]
 
     def ros_args(self) -> list[str]:
         """``--ros-args -r __node:=NAME -p k:=v ...`` for a child process."""
@@ -58,6 +66,7 @@ def plant_node(controller: str, scenario_file: str, vehicle_file: str, with_reco
     wait_topics += [f"{topic}:{1 + recorder}" for topic in COMMAND_TOPICS]  # the plant + the recorder
     if with_recorder:
         wait_topics.append(f"{TOPICS['status']}:1")
+        wait_topics.append(f"{TOPICS['energy']}:1")  # only the recorder reads the power split
     return NodeSpec("plant", "ev_climate_plant.plant_node", {
         "scenario_file": scenario_file, "vehicle_file": vehicle_file,
         "wait_for_subscribers": listeners,
@@ -66,3 +75,27 @@ def plant_node(controller: str, scenario_file: str, vehicle_file: str, with_reco
         # lose the first steps of the bag); the runner's own --timeout bounds the wait.
         "startup_timeout_s": 3600.0,
     })
+
+
+def bag_custom_data(scenario, vehicle, tuning: dict) -> dict[str, str]:
+    """What a run's bag keeps in ``custom_data`` so that the bag alone can be analysed."""
+    from ev_climate_plant.scenario import scenario_to_dict
+
+    return {"scenario_yaml": yaml.safe_dump(scenario_to_dict(scenario), sort_keys=False),
+            "cabin_setpoint_c": repr(float(scenario.setpoints.cabin_c)),
+            "vehicle_yaml": yaml.safe_dump(vehicle.model_dump(mode="json"), sort_keys=False),
+            "tuning_yaml": yaml.safe_dump(json.loads(json.dumps(tuning)), sort_keys=False)}  # tuples -> lists
+
+
+def load_run_inputs(scenario_file: str | None, vehicle_file: str | None, tuning_file: str | None) -> tuple:
+    """(scenario, vehicle, tuning) of a run, validated; raises UsageError with the one-line reason."""
+    from ev_climate_mpc.tuning import load_tuning
+    from ev_climate_plant.loading import load_scenario, load_vehicle_params
+    from ev_climate_plant.validation import ConfigError
+
+    from .usage import UsageError
+
+    try:
+        return load_scenario(scenario_file), load_vehicle_params(vehicle_file), load_tuning(tuning_file)
+    except ConfigError as exc:
+        raise UsageError(str(exc)) from None

@@ -30,15 +30,23 @@ from typing import Any
 
 import numpy as np
 
+from ev_climate_mpc.registry import CONTROLLER_LAYERS
+from ev_climate_tools.comfort_metrics import comfort_definitions, comfort_metrics, event_comfort, run_comfort
+from ev_climate_tools.energy_metrics import energy_definitions, energy_metrics, event_energy
+from ev_climate_tools.secondary_metrics import NEVER, SECONDARY_REDUCED, secondary_definitions, secondary_readings
 from ev_climate_tools.trajectory import DoorWindow, RunData, Series
+from ev_climate_tools.valve_activity import valve_activity, valve_definitions
+from ev_climate_tools.windows import series_mean, value_at, window_values
 
-CONTROLLERS = ("hierarchical", "single_layer", "rule_based")
+CONTROLLERS = tuple(CONTROLLER_LAYERS)  # the registry's names, in its order
 BASELINES = ("single_layer", "rule_based")
 DEFAULT_WINDOW_S = 300.0
 DEFAULT_BAND_C = 0.5
 SIGNIFICANT_DIGITS = 6
-#: A baseline metric below this [K] makes a percentage reduction meaningless.
-BASELINE_EPS = 1e-6
+#: A baseline metric below this [K] is noise (see case_study_findings: overshoots of a few mK
+#: flip sign with small model mismatches): its reduction is "not significant", not a percentage.
+SIGNIFICANT_BASELINE_K = 0.01
+NOT_SIGNIFICANT = "not significant"
 
 #: reduction name -> metric key, in the order of the paper.
 REDUCED_METRICS = {
@@ -53,24 +61,6 @@ PAPER_PCT = {
     "max_section_gap": {"vs_single_layer": 86.4, "vs_rule_based": 78.7},
     "mean_cabin_overshoot": {"vs_single_layer": 87.9, "vs_rule_based": 95.17},
 }
-
-
-def window_values(t: np.ndarray, y: np.ndarray, a: float, b: float) -> np.ndarray:
-    """Rows of ``y`` over [a, b] [s]: samples inside plus values interpolated at a and b.
-
-    ``a`` and ``b`` are clipped to the data range. ``y`` is (N,) or (N, k).
-    """
-    a, b = max(a, float(t[0])), min(b, float(t[-1]))
-    y2 = y.reshape(len(t), -1).astype(float)
-    ends = np.array([[np.interp(x, t, col) for col in y2.T] for x in (a, b)])
-    inside = y2[(t >= a) & (t <= b)]
-    out = np.vstack([ends[:1], inside, ends[1:]])
-    return out if y.ndim > 1 else out[:, 0]
-
-
-def value_at(t: np.ndarray, y: np.ndarray, x: float) -> np.ndarray:
-    """``y`` linearly interpolated at time ``x`` [s] (per column for 2-D ``y``)."""
-    return window_values(t, y, x, x)[0]
 
 
 def section_drops(t: np.ndarray, temps: np.ndarray, t_o: float, t_end: float) -> np.ndarray:
@@ -119,22 +109,6 @@ def recovery_time(
     return float(ts[last_out + 1] - t_c)
 
 
-def _mean_over(series: Series, name: str, a: float, b: float) -> list[float] | float | None:
-    """Time-weighted mean of a field over [a, b] [s] (trapezoid), None when absent."""
-    if not series.has(name) or len(series) < 2:
-        return None
-    vals = window_values(series.t, series[name], a, b)
-    times = window_values(series.t, series.t, a, b)
-    span = times[-1] - times[0]
-    if span <= 0:
-        mean = vals[0]
-    else:
-        v2 = vals.reshape(len(times), -1)
-        mean = np.sum((v2[1:] + v2[:-1]) * 0.5 * np.diff(times)[:, None], axis=0) / span
-        mean = mean if vals.ndim > 1 else mean[0]
-    return [float(x) for x in mean] if np.ndim(mean) else float(mean)
-
-
 def horizon_ends(windows: list[DoorWindow], t_end: float) -> list[float]:
     """End of each event's horizon [s]: the next opening after its closing, else ``t_end``."""
     ends = []
@@ -176,8 +150,8 @@ def door_event_metrics(
         "gap_peak_t_s": gap_t,
         "gap_peak_warmest_section": int(np.argmax(at_gap)) + 1,
         "gap_peak_coldest_section": int(np.argmin(at_gap)) + 1,
-        "mean_section_airflow_kg_s": _mean_over(run.cabin, "section_airflow_kg_s", t_o, r_end),
-        "mean_cabin_flow_kg_s": _mean_over(run.coolant, "cabin_flow_kg_s", t_o, r_end),
+        "mean_section_airflow_kg_s": series_mean(run.cabin, "section_airflow_kg_s", t_o, r_end),
+        "mean_cabin_flow_kg_s": series_mean(run.coolant, "cabin_flow_kg_s", t_o, r_end),
         "mean_cabin_overshoot_c": None,
         "overshoot_peak_t_s": None,
         "recovery_time_s": None,
@@ -187,6 +161,11 @@ def door_event_metrics(
         out["mean_cabin_overshoot_c"] = over
         out["overshoot_peak_t_s"] = over_t
         out["recovery_time_s"] = recovery_time(t, temps, run.setpoint_c, t_c, horizon_end, band_c)
+    out["recovery_window_end_s"] = r_end
+    # False when the next opening or the end of the run cuts R short (the report says so / refuses).
+    out["recovery_window_complete"] = r_end >= t_c + window_s - 1e-9
+    out.update(secondary_readings(run, t_o, t_c, r_end, window.section, horizon_end))
+    out.update(event_energy(run, t_o, r_end))
     return out
 
 
@@ -197,6 +176,12 @@ def all_door_event_metrics(
     windows = run.door_windows()
     ends = horizon_ends(windows, float(run.t[-1]))
     return [door_event_metrics(run, w, e, window_s, band_c) for w, e in zip(windows, ends)]
+
+
+#: Per-event keys copied into a controller's headline record (first door event).
+FIRST_EVENT_KEYS = (*REDUCED_METRICS.values(), "recovery_time_s", *SECONDARY_REDUCED, "cabin_offset_at_open_c",
+                    "door_section", "t_open_s", "t_close_s", "event_hvac_energy_kj", "event_blower_energy_kj",
+                    "event_worst_ppd_pct", "event_discomfort_s")
 
 
 def _last(series: Series, name: str) -> float | None:
@@ -244,37 +229,54 @@ def controller_metrics(
 ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """Headline metrics of a run (first door event + whole run + layers) and all per-event metrics."""
     events = all_door_event_metrics(run, window_s, band_c)
-    head: dict[str, Any] = {key: None for key in REDUCED_METRICS.values()}
-    head["recovery_time_s"] = None
+    comfort = run_comfort(run)  # once per run: the events take their windows from it
+    for ev in events:
+        ev.update(event_comfort(run, comfort, ev["t_open_s"], ev["recovery_window_end_s"]))
+    head: dict[str, Any] = {key: None for key in FIRST_EVENT_KEYS}
     if events:
-        first = events[0]
-        for key in (*REDUCED_METRICS.values(), "recovery_time_s", "door_section", "t_open_s", "t_close_s"):
-            head[key] = first[key]
+        head.update({key: events[0][key] for key in FIRST_EVENT_KEYS})
+        head["hvac_energy_before_first_door_kwh"] = _hvac_before(run, events[0]["t_open_s"])
     head["door_event_count"] = len(events)
     head.update(run_metrics(run))
+    head.update(energy_metrics(run))
+    head.update(comfort_metrics(run, comfort))
+    head.update(valve_activity(run))
     head.update(layer_metrics(run))
     return head, events
 
 
+def _hvac_before(run: RunData, t_o: float) -> float | None:
+    """HVAC electric energy from the start to the first opening [kWh]."""
+    if not run.vehicle.has("hvac_energy_j"):
+        return None
+    return float(value_at(run.vehicle.t, run.vehicle["hvac_energy_j"], t_o) - run.vehicle["hvac_energy_j"][0]) / 3.6e6
+
+
 def reduction_pct(baseline: float | None, ours: float | None) -> tuple[float | None, str | None]:
-    """100 (baseline - ours) / baseline [%], or (None, reason) when undefined."""
+    """100 (baseline - ours) / baseline [%], or (None, reason) when undefined.
+
+    A baseline below :data:`SIGNIFICANT_BASELINE_K` gives the reason starting with
+    :data:`NOT_SIGNIFICANT` (its percentage would be noise).
+    """
     if baseline is None or ours is None:
         return None, "metric missing (no door event or no set point in one of the runs)"
     if not (math.isfinite(baseline) and math.isfinite(ours)):
         return None, "metric is not finite"
-    if abs(baseline) < BASELINE_EPS:
-        return None, f"baseline value {baseline:.3g} is ~0 (< {BASELINE_EPS:g} K): percentage undefined"
+    if abs(baseline) < SIGNIFICANT_BASELINE_K:
+        return None, f"{NOT_SIGNIFICANT}: baseline value {baseline:.3g} K < {SIGNIFICANT_BASELINE_K:g} K"
     return 100.0 * (baseline - ours) / baseline, None
 
 
-def reductions(controllers: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
-    """Our reductions per metric vs each baseline present (needs a hierarchical run).
+def reductions(controllers: dict[str, dict[str, Any]],
+               metrics: dict[str, str] | None = None) -> dict[str, dict[str, Any]]:
+    """Our reductions per metric (reduction name -> metric key; default the headline three) vs
+    each baseline present (needs a hierarchical run).
 
     A null value comes with a ``vs_<baseline>_reason`` key that says why.
     """
     out: dict[str, dict[str, Any]] = {}
     ours = controllers.get("hierarchical")
-    for name, key in REDUCED_METRICS.items():
+    for name, key in (metrics or REDUCED_METRICS).items():
         row: dict[str, Any] = {}
         for base in BASELINES:
             if ours is None or base not in controllers:
@@ -297,7 +299,8 @@ def definitions(window_s: float, band_c: float) -> dict[str, str]:
         "door_section_drop_c": f"T_door(t_o) - min over [t_o, t_c + {w} s] of the door section's temperature [K] (the paper's section 4 drop)",
         "max_section_gap_c": "max over R of (max_i T_si - min_i T_si) [K]",
         "mean_cabin_overshoot_c": "max(0, max over [t_c, horizon_end] of (T_cab - T_set)) [K]",
-        "recovery_time_s": f"time from t_c to the first cabin sample after which all four sections stay within T_set +/- {band_c:g} K until horizon_end [s]; 0 if inside at t_c; null if the last sample is outside",
+        "recovery_time_s": f"time from t_c to the first cabin sample after which all four sections stay within T_set +/- {band_c:g} K until horizon_end [s]; 0 if inside at t_c; null ('{NEVER}') if the last sample is outside",
+        "recovery_window_complete": "R is not cut short: t_c + W comes before the next opening (the report flags the event otherwise) and the end of the run (the report refuses the run otherwise)",
         "window_values": "samples inside a window plus values linearly interpolated at its ends",
         "hvac_energy_kwh": "last cumulative hvac_energy_j of /plant/vehicle / 3.6e6 [kWh]",
         "traction_energy_kwh": "last cumulative traction_energy_j of /plant/vehicle / 3.6e6 [kWh]",
@@ -305,8 +308,14 @@ def definitions(window_s: float, band_c: float) -> dict[str, str]:
         "soc_used": "first - last SOC of /plant/battery [-]",
         "final_battery_temperature_c": "last temperature_c of /plant/battery [degC]",
         "layer_solves": "<layer>_solve_count = last solve_count; <layer>_median_solve_time_s = median solve_time_s over steps where solve_count increased [s]",
-        "reductions_pct": "100 (baseline - hierarchical) / baseline [%], first door event; null (with a reason) when the baseline is ~0 or a value is missing",
+        "reductions_pct": f"100 (baseline - hierarchical) / baseline [%], first door event; null (with a reason) when a value is missing or the baseline is below {SIGNIFICANT_BASELINE_K:g} K ('{NOT_SIGNIFICANT}')",
+        "secondary_reductions_pct": "the same for the secondary readings (labelled secondary; never compared with the paper)",
+        "hvac_energy_before_first_door_kwh": "HVAC electric energy from the start to the first opening [kWh]",
         "rounding": f"floats rounded to {SIGNIFICANT_DIGITS} significant digits; keys sorted",
+        **secondary_definitions(window_s, band_c),
+        **valve_definitions(),
+        **energy_definitions(),
+        **comfort_definitions(),
     }
 
 
@@ -327,6 +336,7 @@ def build_metrics(
     bag_paths: dict[str, str],
     window_s: float = DEFAULT_WINDOW_S,
     band_c: float = DEFAULT_BAND_C,
+    paper_scenario: bool = False,
 ) -> dict[str, Any]:
     """The metrics document written to metrics.json.
 
@@ -336,6 +346,8 @@ def build_metrics(
         bag_paths: controller name -> bag directory relative to the output directory.
         window_s: recovery window W [s].
         band_c: recovery band around the set point [K].
+        paper_scenario: the runs use the paper's case-study scenario, so the report compares
+            with the paper's figures (``compare_with_paper``); otherwise controllers only.
 
     Raises:
         ValueError: an unknown controller name.
@@ -360,7 +372,9 @@ def build_metrics(
             "controllers": controllers,
             "door_events": door_events,
             "reductions_pct": reductions(controllers),
+            "secondary_reductions_pct": reductions(controllers, {k: k for k in SECONDARY_REDUCED}),
             "paper_pct": PAPER_PCT,
+            "compare_with_paper": paper_scenario,
         }
     )
     doc["scenario"] = scenario_dict or {}  # verbatim: the scenario's own numbers are not rounded

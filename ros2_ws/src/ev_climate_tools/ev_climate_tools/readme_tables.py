@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from ev_climate_tools.metrics import BASELINES, CONTROLLERS, REDUCED_METRICS
+from ev_climate_tools.metrics import BASELINES, CONTROLLERS, NOT_SIGNIFICANT, REDUCED_METRICS, SIGNIFICANT_BASELINE_K
+from ev_climate_tools.secondary_metrics import NEVER
 
 #: Per-controller rows: metric key -> label; ``{window}`` / ``{band}`` are filled in.
 README_ROWS = (
@@ -18,6 +19,12 @@ README_ROWS = (
     ("mean_cabin_overshoot_c", "mean cabin overshoot after closing [K]"),
     ("recovery_time_s", "recovery to ±{band} K in every section [s]"),
     ("hvac_energy_kwh", "HVAC energy [kWh]"),
+    # Secondary readings and valve activity: rows appear once a run's metrics.json carries them.
+    ("mean_section_gap_c", "secondary: time-mean section gap over {window} s of recovery [K]"),
+    ("door_section_below_setpoint_c", "secondary: door-section drop below the set point [K]"),
+    ("overshoot_above_start_c", "secondary: mean cabin overshoot above max(T_set, T_cab(t_o)) [K]"),
+    ("valve_reversals_m_b", "valve reversals m_b / m_c over the run [-]"),
+    ("range_km", "range implied by this drive, traction + HVAC [km]"),
 )
 
 #: Reduction name -> label of its row.
@@ -31,8 +38,15 @@ REDUCTION_LABELS = {
 def _cell(key: str, value: Any) -> str:
     """3 significant digits; a missing recovery time means the run never recovered."""
     if value is None:
-        return "never" if key == "recovery_time_s" else "n/a"
+        return NEVER if key == "recovery_time_s" else "n/a"
     return f"{value:.3g}"
+
+
+def _cells(key: str, ctrl: dict[str, dict[str, Any]], names: list[str]) -> list[str]:
+    """One cell per controller; the valve row shows m_b / m_c reversals."""
+    if key == "valve_reversals_m_b":
+        return [f"{_cell(key, ctrl[n].get(key))} / {_cell(key, ctrl[n].get('valve_reversals_m_c'))}" for n in names]
+    return [_cell(key, ctrl[n].get(key)) for n in names]
 
 
 def _row(cells: list[str]) -> str:
@@ -45,7 +59,12 @@ def _reduction_cell(metrics: dict[str, Any], red: str, base: str) -> str:
     paper = metrics["paper_pct"][red][f"vs_{base}"]
     if ours is None:
         baseline = metrics["controllers"][base].get(REDUCED_METRICS[red])
-        ours_text = "n/a" if baseline is None else f"n/a (baseline {baseline:.3g} K)"
+        if baseline is None:
+            ours_text = "n/a"
+        elif abs(baseline) < SIGNIFICANT_BASELINE_K:
+            ours_text = f"{NOT_SIGNIFICANT} (baseline {baseline:.3g} K)"
+        else:
+            ours_text = f"n/a (baseline {baseline:.3g} K)"
     else:
         ours_text = f"{ours:.1f} %"
     return f"{ours_text} / {paper:g} %"
@@ -60,8 +79,10 @@ def readme_tables(metrics: dict[str, Any], window_s: float, band_c: float) -> st
     names = [c for c in CONTROLLERS if c in ctrl]
     lines = [_row(["metric", *names]), "|" + "---|" * (len(names) + 1)]
     for key, label in README_ROWS:
+        if not any(key in ctrl[n] for n in names):
+            continue  # a metrics.json from before the row existed
         text = label.format(window=f"{window_s:g}", band=f"{band_c:g}")
-        lines.append(_row([text, *[_cell(key, ctrl[n].get(key)) for n in names]]))
+        lines.append(_row([text, *_cells(key, ctrl, names)]))
     bases = [b for b in BASELINES if b in ctrl]
     if "hierarchical" in ctrl and bases:
         lines += ["", _row(["hierarchical's reduction", *[f"vs {b}: ours / paper" for b in bases]]),

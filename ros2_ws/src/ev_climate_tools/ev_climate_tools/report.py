@@ -7,7 +7,9 @@ CLI::
 
 The controller of each bag comes from custom_data ``controller``, else the bag
 directory name. Bad input prints one line naming the path and what was
-expected, and exits with status 2.
+expected, and exits with status 2; so does input that must not be analysed
+(``run_checks``: a run that did not finish, a recovery window cut short, bags of
+different scenarios, vehicles or tunings): nothing is written then.
 """
 
 from __future__ import annotations
@@ -17,13 +19,15 @@ import os
 import shutil
 import sys
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 from ev_climate_bag.records import BagError
-from ev_climate_tools.figures import FIGURE_FILES, write_figures
+from ev_climate_tools.comfort_report import comfort_section
+from ev_climate_tools.figures import write_figures
 from ev_climate_tools.metrics import (
     BASELINES,
     CONTROLLERS,
@@ -33,84 +37,46 @@ from ev_climate_tools.metrics import (
     build_metrics,
     metrics_json,
 )
+from ev_climate_tools.plot_helpers import coincide_note
 from ev_climate_tools.readme_tables import readme_tables
+from ev_climate_tools.report_sections import (
+    energy_section, fmt, per_controller_table, reduction_cell, secondary_section, table, valve_section,
+)
+from ev_climate_tools.run_checks import check_runs
+from ev_climate_tools.scenario_summary import inputs_lines, is_paper_scenario, scenario_lines
 from ev_climate_tools.trajectory import RunData, load_run
 
 #: Text files of a report directory (beside figures/).
 TEXT_OUTPUTS = ("metrics.json", "report.md", "readme_tables.md")
 
-#: Rows of the per-controller table: metric key, label with unit.
-TABLE_ROWS = (
-    ("door_section_drop_c", "door-section drop [K]"),
+#: Rows of the headline table: metric key, label with unit (the paper's three, first door event).
+HEADLINE_ROWS = (
+    ("door_section_drop_c", "door-section drop [K] (the paper's section 4 drop)"),
     ("max_section_gap_c", "max section gap in R [K]"),
     ("mean_cabin_overshoot_c", "mean cabin overshoot [K]"),
-    ("recovery_time_s", "recovery time [s]"),
-    ("hvac_energy_kwh", "HVAC energy [kWh]"),
-    ("traction_energy_kwh", "traction energy [kWh]"),
-    ("distance_km", "distance [km]"),
-    ("soc_used", "SOC used [-]"),
-    ("final_battery_temperature_c", "final battery temperature [°C]"),
-    ("lower_solve_count", "lower-layer solves [-]"),
-    ("lower_median_solve_time_s", "lower-layer median solve time [s]"),
-    ("upper_solve_count", "upper-layer solves [-]"),
-    ("upper_median_solve_time_s", "upper-layer median solve time [s]"),
 )
-
-FIGURE_CAPTIONS = {
-    "section_temperatures": "Section temperatures per controller (paper Fig. 6)",
-    "section_temperatures_zoom": "Section temperatures, zoom on the first door event",
-    "section_gap": "Max - min section gap (paper Fig. 7)",
-    "mean_cabin": "Mean cabin temperature and set point (paper Fig. 8)",
-    "coolant_split": "Coolant split m_b / m_c per controller",
-    "section_airflows": "Section inflow air m_a,1..4 per controller",
-}
-
-
-def fmt(value: Any) -> str:
-    """A table cell: 4 significant digits for floats, "n/a" for missing values."""
-    if value is None:
-        return "n/a"
-    if isinstance(value, float):
-        return f"{value:.4g}"
-    return str(value)
-
-
-def _table(header: list[str], rows: list[list[str]]) -> list[str]:
-    """Markdown table lines."""
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    return lines + ["| " + " | ".join(r) + " |" for r in rows]
-
-
-def controller_table(metrics: dict[str, Any]) -> list[str]:
-    """Headline metrics (first door event, whole run) with one column per controller."""
-    ctrl = metrics["controllers"]
-    names = list(ctrl)
-    rows = [
-        [label] + [fmt(ctrl[n].get(key)) for n in names]
-        for key, label in TABLE_ROWS
-        if any(key in ctrl[n] for n in names)
-    ]
-    rows.append(["bag"] + [f"`{ctrl[n]['bag']}`" for n in names])
-    return _table(["metric"] + names, rows)
 
 
 def reductions_table(metrics: dict[str, Any]) -> list[str]:
-    """Our reductions next to the paper's, per metric and baseline."""
+    """Our reductions, next to the paper's only when the runs use the paper's scenario."""
+    paper = bool(metrics.get("compare_with_paper"))
     rows = []
     for red in REDUCED_METRICS:
         for base in BASELINES:
-            key = f"vs_{base}"
-            if key not in metrics["reductions_pct"][red]:
+            row = metrics["reductions_pct"][red]
+            if f"vs_{base}" not in row:
                 continue
-            ours = metrics["reductions_pct"][red][key]
-            paper = metrics["paper_pct"][red][key]
-            diff = "n/a" if ours is None else f"{ours - paper:+.1f}"
-            rows.append([red, base, fmt(ours), fmt(paper), diff])
-    return _table(["metric", "vs", "ours [%]", "paper [%]", "ours - paper [points]"], rows)
+            cells = [red, base, reduction_cell(row, base)]
+            if paper:
+                ours, theirs = row[f"vs_{base}"], metrics["paper_pct"][red][f"vs_{base}"]
+                cells += [fmt(theirs), "n/a" if ours is None else f"{ours - theirs:+.1f}"]
+            rows.append(cells)
+    header = ["metric", "vs", "hierarchical's reduction"]
+    return table(header + (["paper [%]", "ours - paper [points]"] if paper else []), rows)
 
 
 def events_table(metrics: dict[str, Any]) -> list[str]:
-    """Per door event and controller: timing, the four section drops and the metrics."""
+    """Per door event and controller: timing, the four section drops, headline and secondary metrics."""
     rows = []
     for ev in metrics["door_events"]:
         for name, m in ev["controllers"].items():
@@ -118,11 +84,24 @@ def events_table(metrics: dict[str, Any]) -> list[str]:
                 str(ev["event"]), name, str(m["door_section"]), fmt(m["t_open_s"]),
                 fmt(m["t_close_s"]), _drops(m),
                 fmt(m["max_section_gap_c"]), fmt(m["mean_cabin_overshoot_c"]),
-                fmt(m["recovery_time_s"]),
+                fmt(m.get("mean_section_gap_c")), fmt(m.get("door_section_below_setpoint_c")),
+                fmt(m.get("overshoot_above_start_c")), fmt(m["recovery_time_s"], "recovery_time_s"),
+                fmt(m.get("event_door_heat_loss_kj")),
             ])
     header = ["event", "controller", "door section", "t_o [s]", "t_c [s]",
-              "drops s1/s2/s3/s4 [K]", "max gap [K]", "overshoot [K]", "recovery [s]"]
-    return _table(header, rows)
+              "drops s1/s2/s3/s4 [K]", "max gap [K]", "overshoot [K]", "secondary: mean gap [K]",
+              "secondary: below T_set [K]", "secondary: overshoot above start [K]", "recovery [s]",
+              "door heat loss [kJ]"]
+    return table(header, rows)
+
+
+def _cut_windows(metrics: dict[str, Any]) -> list[str]:
+    """A warning per event whose recovery window the next door opening cut short."""
+    cut = sorted({(ev["event"], m["t_close_s"], m["recovery_window_end_s"]) for ev in metrics["door_events"]
+                  for m in ev["controllers"].values() if m.get("recovery_window_complete") is False})
+    return [f"- **event {k}: recovery window cut short** by the next door opening: R covers only "
+            f"{fmt(end - t_c)} s; its gap, drop and secondary readings see only that part." for k, t_c, end in cut] + \
+        ([""] if cut else [])
 
 
 def _airflow_share(event: dict[str, Any], section: int) -> str:
@@ -164,51 +143,92 @@ def _evidence(red: str, base: str, first: dict[str, Any]) -> str:
             f"t = {fmt(theirs['overshoot_peak_t_s'])} s (fig8_mean_cabin.png).{cabin_flow}")
 
 
+NO_REDUCTION = ["- No reduction can be computed: a hierarchical run and at least one baseline are needed."]
+
+
+def _reductions(metrics: dict[str, Any]) -> Iterator[tuple[str, str, dict[str, Any], str]]:
+    """(reduction, baseline, its reductions_pct row, "hierarchical h K vs <base> b K") of each computed one."""
+    for red, key in REDUCED_METRICS.items():
+        row = metrics["reductions_pct"][red]
+        for base in (b for b in BASELINES if f"vs_{b}" in row):
+            h, b = metrics["controllers"]["hierarchical"][key], metrics["controllers"][base][key]
+            yield red, base, row, f"hierarchical {fmt(h)} K vs {base} {fmt(b)} K"
+
+
 def reproduction_lines(metrics: dict[str, Any]) -> list[str]:
-    """One bullet per reduction: direction reproduced or not, magnitude vs the paper, evidence."""
+    """The paper's scenario: one bullet per reduction, direction reproduced or not, magnitude vs the paper."""
     first = metrics["door_events"][0]["controllers"] if metrics["door_events"] else {}
     lines = []
-    for red, key in REDUCED_METRICS.items():
-        for base in BASELINES:
-            row = metrics["reductions_pct"][red]
-            if f"vs_{base}" not in row:
-                continue
-            ours, paper = row[f"vs_{base}"], metrics["paper_pct"][red][f"vs_{base}"]
-            head = f"- **{red} vs {base}**: "
-            if ours is None:
-                lines.append(head + f"cannot be judged ({row[f'vs_{base}_reason']}).")
-                continue
-            h = metrics["controllers"]["hierarchical"][key]
-            b = metrics["controllers"][base][key]
-            values = f"hierarchical {fmt(h)} K vs {base} {fmt(b)} K"
-            if ours > 0:
-                lines.append(head + f"direction reproduced: {values}, a {ours:.1f} % reduction "
-                             f"vs the paper's {paper:g} % ({ours - paper:+.1f} points).")
-            else:
-                why = _evidence(red, base, first) if "hierarchical" in first and base in first else ""
-                lines.append(head + f"NOT reproduced: {values}, a {ours:.1f} % reduction "
-                             f"where the paper reports {paper:g} %. {why}".rstrip())
-    return lines or ["- No reduction can be computed: a hierarchical run and at least one baseline are needed."]
+    for red, base, row, values in _reductions(metrics):
+        ours, paper = row[f"vs_{base}"], metrics["paper_pct"][red][f"vs_{base}"]
+        head = f"- **{red} vs {base}**: "
+        if ours is None:
+            lines.append(head + f"cannot be judged ({row[f'vs_{base}_reason']}).")
+        elif ours > 0:
+            lines.append(head + f"direction reproduced: {values}, a {ours:.1f} % reduction "
+                         f"vs the paper's {paper:g} % ({ours - paper:+.1f} points).")
+        else:
+            why = _evidence(red, base, first) if "hierarchical" in first and base in first else ""
+            lines.append(head + f"NOT reproduced: {values}, a {ours:.1f} % reduction "
+                         f"where the paper reports {paper:g} %. {why}".rstrip())
+    return lines or NO_REDUCTION
 
 
-def render_report(metrics: dict[str, Any], figures: dict[str, str]) -> str:
-    """report.md text from the metrics document and figure paths relative to the report."""
+def comparison_lines(metrics: dict[str, Any]) -> list[str]:
+    """Not the paper's scenario: one bullet per reduction, the controllers against each other only."""
+    lines = []
+    for red, base, row, values in _reductions(metrics):
+        ours = row[f"vs_{base}"]
+        verdict = (reduction_cell(row, base) if ours is None else
+                   f"hierarchical lower by {ours:.1f} %" if ours > 0 else f"hierarchical not lower ({ours:.1f} %)")
+        lines.append(f"- **{red} vs {base}**: {values}: {verdict}.")
+    return lines or NO_REDUCTION
+
+
+def _run_lines(metrics: dict[str, Any], custom_data: dict[str, str]) -> list[str]:
+    """What the runs were: scenario, vehicle, tuning, and whether the paper comparison applies."""
+    paper = metrics.get("compare_with_paper")
+    out = ["## The runs", ""] + scenario_lines(metrics.get("scenario")) + inputs_lines(custom_data) + [""]
+    out += [("These runs use the paper's case-study scenario (the packaged default), so the reductions are "
+             "compared with the paper's figures." if paper else
+             "These runs do NOT use the paper's case-study scenario: the controllers are compared with each "
+             "other only, never with the paper's figures."), ""]
+    return out
+
+
+def render_report(metrics: dict[str, Any], figures: dict[str, tuple[str, str]],
+                  custom_data: dict[str, str] | None = None, band_c: float = DEFAULT_BAND_C,
+                  notes: list[str] | None = None) -> str:
+    """report.md text from the metrics document and figures (key -> (path relative to the report, caption)).
+
+    ``custom_data`` is one bag's custom_data (the runs share it; checked before), ``notes`` are
+    remarks on the figures (e.g. curves that coincide by design).
+    """
     out = ["# EV cabin climate: door-opening case study", ""]
     sps = sorted({c["setpoint_c"] for c in metrics["controllers"].values() if c["setpoint_c"] is not None})
     out += [f"Controllers: {', '.join(metrics['controllers']) or 'none'}. "
             f"Set point: {', '.join(f'{s:g} °C' for s in sps) or 'unknown'}. "
             "Everything below is computed from the recorded bags (metrics.json holds every number).", ""]
+    out += _run_lines(metrics, custom_data or {})
+    out += ["## Headline metrics per controller (first door event)", ""]
+    out += per_controller_table(metrics, HEADLINE_ROWS) + [""]
+    out += secondary_section(metrics, band_c)
+    if metrics["door_events"]:
+        out += ["## Door events", ""] + events_table(metrics) + [""] + _cut_windows(metrics)
+    if metrics.get("compare_with_paper"):
+        out += ["## Reductions: ours vs the paper", ""] + reductions_table(metrics) + [""]
+        out += ["## Reproduced or not", ""] + reproduction_lines(metrics) + [""]
+    else:
+        out += ["## Reductions: controllers compared with each other", ""] + reductions_table(metrics) + [""]
+        out += comparison_lines(metrics) + [""]
+    out += valve_section(metrics)
+    out += energy_section(metrics)
+    out += comfort_section(metrics)
+    out += ["## Figures", ""] + [f"- {n}" for n in notes or []] + ([""] if notes else [])
+    for rel, caption in figures.values():
+        out += [f"### {caption}", "", f"![{caption}]({rel})", ""]
     out += ["## Definitions", ""]
     out += [f"- `{k}`: {v}" for k, v in metrics["definitions"].items()] + [""]
-    out += ["## Metrics per controller (first door event, whole run)", ""]
-    out += controller_table(metrics) + [""]
-    if metrics["door_events"]:
-        out += ["## Door events", ""] + events_table(metrics) + [""]
-    out += ["## Reductions: ours vs the paper", ""] + reductions_table(metrics) + [""]
-    out += ["## Reproduced or not", ""] + reproduction_lines(metrics) + [""]
-    out += ["## Figures", ""]
-    for key, rel in figures.items():
-        out += [f"### {FIGURE_CAPTIONS[key]}", "", f"![{FIGURE_CAPTIONS[key]}]({rel})", ""]
     return "\n".join(out)
 
 
@@ -242,16 +262,19 @@ def write_report(
     staging = Path(tempfile.mkdtemp(prefix=".report-staging-", dir=out_dir))
     try:
         figs = write_figures(runs, staging / "figures", window_s)
-        rel = {k: f"figures/{FIGURE_FILES[k]}" for k in figs}
+        rel = {k: (f"figures/{p.name}", caption) for k, (p, caption) in figs.items()}
+        custom = next(iter(runs.values())).custom_data if runs else {}
+        note = coincide_note(runs)
         (staging / "metrics.json").write_text(metrics_json(metrics), encoding="utf-8")
-        (staging / "report.md").write_text(render_report(metrics, rel), encoding="utf-8")
+        (staging / "report.md").write_text(render_report(metrics, rel, custom, band_c, [note] if note else []),
+                                           encoding="utf-8")
         (staging / "readme_tables.md").write_text(readme_tables(metrics, window_s, band_c),
                                                   encoding="utf-8")
         _swap_in(staging, out_dir)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     written = {name: out_dir / name for name in TEXT_OUTPUTS}
-    written.update({FIGURE_FILES[k]: out_dir / "figures" / FIGURE_FILES[k] for k in figs})
+    written.update({p.name: out_dir / "figures" / p.name for p, _caption in figs.values()})
     return written
 
 
@@ -317,12 +340,14 @@ def main(argv: list[str] | None = None) -> int:
     args = _parse_args(argv)
     try:
         runs = load_runs(args.bags, args.setpoint, _read_scenario(args.scenario))
+        check_runs(list(runs.values()), args.window)
     except BagError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     out = args.out or Path(os.path.commonpath([b.resolve().parent for b in args.bags]))
     scenario = next((runs[n].scenario for n in CONTROLLERS if n in runs and runs[n].scenario), None)
-    metrics = build_metrics(runs, scenario, relative_bag_paths(runs, out), args.window, args.band)
+    metrics = build_metrics(runs, scenario, relative_bag_paths(runs, out), args.window, args.band,
+                            paper_scenario=is_paper_scenario(scenario))
     try:
         written = write_report(out, runs, metrics, args.window, args.band)
     except OSError as err:

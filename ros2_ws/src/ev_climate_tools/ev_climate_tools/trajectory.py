@@ -31,8 +31,9 @@ TOPIC_DOOR = TOPICS["door"]
 TOPIC_FLOWS = TOPICS["coolant_cmd"]
 TOPIC_AIRFLOWS = TOPICS["airflow_cmd"]
 TOPIC_STATUS = TOPICS["status"]
+TOPIC_ENERGY = TOPICS["energy"]
 ANALYSED_TOPICS = frozenset({TOPIC_CABIN, TOPIC_COOLANT, TOPIC_BATTERY, TOPIC_VEHICLE, TOPIC_DOOR,
-                             TOPIC_FLOWS, TOPIC_AIRFLOWS, TOPIC_STATUS})
+                             TOPIC_FLOWS, TOPIC_AIRFLOWS, TOPIC_STATUS, TOPIC_ENERGY})
 
 #: Topics loaded into :class:`Series` attributes of :class:`RunData`.
 SERIES_TOPICS = {
@@ -40,6 +41,7 @@ SERIES_TOPICS = {
     TOPIC_COOLANT: "coolant",
     TOPIC_BATTERY: "battery",
     TOPIC_VEHICLE: "vehicle",
+    TOPIC_ENERGY: "energy",
     TOPIC_FLOWS: "flow_command",
     TOPIC_AIRFLOWS: "airflow_command",
 }
@@ -106,6 +108,7 @@ class RunData:
         setpoint_c: cabin set point [degC], or None when neither bag nor caller gives one.
         scenario: the scenario parsed from custom_data ``scenario_yaml``, or None.
         cabin, coolant, battery, vehicle: plant state series (fields as in the messages).
+        energy: HVAC power split (``/plant/energy``); empty in bags recorded before it existed.
         flow_command, airflow_command: controller command series.
         status: ``ControllerStatus`` series per ``layer`` (upper | lower | rule).
         door_changes: every door change, sorted by stamp (from ``/plant/door``, else
@@ -121,6 +124,7 @@ class RunData:
     coolant: Series = EMPTY_SERIES
     battery: Series = EMPTY_SERIES
     vehicle: Series = EMPTY_SERIES
+    energy: Series = EMPTY_SERIES
     flow_command: Series = EMPTY_SERIES
     airflow_command: Series = EMPTY_SERIES
     status: dict[str, Series] = field(default_factory=dict)

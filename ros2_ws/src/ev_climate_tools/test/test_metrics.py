@@ -201,7 +201,7 @@ def test_reduction_math_and_guards() -> None:
     assert reduction_pct(2.0, 1.0) == (50.0, None)
     assert reduction_pct(1.0, 1.5) == (-50.0, None)
     value, reason = reduction_pct(0.0, 0.0)
-    assert value is None and "~0" in reason
+    assert value is None and reason.startswith("not significant")
     value, reason = reduction_pct(None, 1.0)
     assert value is None and "missing" in reason
     controllers = {
@@ -230,7 +230,9 @@ def _three_runs(single_event_run: RunData) -> dict[str, RunData]:
 def test_build_metrics_layout_and_values(single_event_run: RunData) -> None:
     runs = _three_runs(single_event_run)
     m = build_metrics(runs, {"name": "demo"}, {n: n for n in runs})
-    assert set(m) == {"scenario", "definitions", "controllers", "door_events", "reductions_pct", "paper_pct"}
+    assert set(m) == {"scenario", "definitions", "controllers", "door_events", "reductions_pct", "paper_pct",
+                      "secondary_reductions_pct", "compare_with_paper"}
+    assert m["compare_with_paper"] is False  # only the caller knows the scenario is the paper's
     assert m["paper_pct"] == PAPER_PCT
     assert list(m["controllers"]) == ["hierarchical", "single_layer", "rule_based"]
     assert m["controllers"]["single_layer"]["door_section_drop_c"] == pytest.approx(4.0)

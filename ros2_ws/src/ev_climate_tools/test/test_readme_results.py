@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from ev_climate_mpc.registry import CONTROLLER_LAYERS
 from ev_climate_tools.metrics import DEFAULT_BAND_C, DEFAULT_WINDOW_S
 from ev_climate_tools.readme_tables import readme_tables
 
@@ -30,4 +31,4 @@ def test_committed_run_is_the_default_case_study() -> None:
     assert metrics["scenario"]["name"] == "case_study_minus7c_udds_door4"
     assert f"W = {DEFAULT_WINDOW_S:g} s" in metrics["definitions"]["recovery_window"]
     assert f"+/- {DEFAULT_BAND_C:g} K" in metrics["definitions"]["recovery_time_s"]
-    assert list(metrics["controllers"]) == ["hierarchical", "rule_based", "single_layer"]
+    assert sorted(metrics["controllers"]) == sorted(CONTROLLER_LAYERS)

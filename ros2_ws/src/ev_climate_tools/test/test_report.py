@@ -89,18 +89,24 @@ def section_temps(t: float, drop: float) -> np.ndarray:
     return f64(SETPOINT, SETPOINT, s3, s4)
 
 
-def write_bag(store: Typestore, bag: Path, controller: str, custom: dict[str, str] | None = None) -> None:
-    """A 1 Hz run over [1, 600] s with one door-4 event [100, 130] s."""
+#: The synthetic bags' scenario: 600 s at 1 s steps, one door-4 event [100, 130] s.
+SCENARIO = {"name": "synthetic", "duration_s": 600, "step_s": 1.0,
+            "door_events": [{"time_s": T_OPEN, "duration_s": T_CLOSE - T_OPEN, "section": 4,
+                             "passengers_boarding": 1}]}
+
+
+def write_bag(store: Typestore, bag: Path, controller: str, custom: dict[str, str] | None = None,
+              scenario: dict[str, Any] | None = None) -> None:
+    """A 1 Hz run over [0, 600] s with one door-4 event [100, 130] s."""
     drop, overshoot, share = PROFILES.get(controller, PROFILES["hierarchical"])
-    scenario = {"name": "synthetic", "duration_s": 600, "door": {"section": 4, "open_s": T_OPEN}}
     with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         data = custom if custom is not None else {
-            "controller": controller, "scenario_yaml": yaml.safe_dump(scenario),
-            "cabin_setpoint_c": str(SETPOINT)}
+            "controller": controller, "scenario_yaml": yaml.safe_dump(scenario or SCENARIO),
+            "cabin_setpoint_c": str(SETPOINT), "tuning_yaml": "{}\n"}
         for key, value in data.items():
             writer.set_custom_data(key, value)
         b = BagBuilder(store, writer)
-        for k, t in enumerate(np.arange(1.0, 601.0)):
+        for k, t in enumerate(np.arange(0.0, 601.0)):
             temps = section_temps(t, drop)
             mean = temps.mean() + np.interp(t, [250, 300, 350], [0, overshoot, 0])
             in_event = T_OPEN <= t <= T_CLOSE + 100
@@ -153,16 +159,16 @@ def test_bag_layout_and_load_run(bags: Path) -> None:
     assert len(list((bags / "hierarchical").glob("*.mcap"))) == 1  # rosbags names it <bag>.mcap
     run = load_run(bags / "hierarchical")
     assert run.name == "hierarchical" and run.setpoint_c == SETPOINT
-    assert run.scenario["door"]["section"] == 4
-    assert run.section_temps.shape == (600, 4)
-    assert run.t[0] == 1.0 and run.t[-1] == 600.0
-    assert run.section_temps[49].tolist() == [21.0] * 4  # stamp 50 s: the re-sent state
+    assert run.scenario["door_events"][0]["section"] == 4
+    assert run.section_temps.shape == (601, 4)
+    assert run.t[0] == 0.0 and run.t[-1] == 600.0
+    assert run.section_temps[50].tolist() == [21.0] * 4  # stamp 50 s: the re-sent state
     assert [(e.t, e.section, e.open) for e in run.door_changes] == [(100.0, 4, True), (130.0, 4, False)]
     assert set(run.status) == {"upper", "lower"}
     assert run.status["lower"]["active"].sum() == 131
-    assert run.coolant["cabin_flow_kg_s"].shape == (600,)
-    assert run.airflow_command["airflow_kg_s"].shape == (600, 4)
-    assert run.vehicle["hvac_energy_j"][-1] == pytest.approx(1200.0 * 599)
+    assert run.coolant["cabin_flow_kg_s"].shape == (601,)
+    assert run.airflow_command["airflow_kg_s"].shape == (601, 4)
+    assert run.vehicle["hvac_energy_j"][-1] == pytest.approx(1200.0 * 600)
 
 
 @pytest.mark.slow  # renders every figure
@@ -177,18 +183,25 @@ def test_end_to_end_cli(bags: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert ctrl["hierarchical"]["max_section_gap_c"] == pytest.approx(1.0)
     assert ctrl["hierarchical"]["recovery_time_s"] == pytest.approx(50.0)  # s4 = 21.5 at 180 s: band inclusive
     assert ctrl["hierarchical"]["lower_solve_count"] == 131
-    assert ctrl["hierarchical"]["hvac_energy_kwh"] == pytest.approx(1200 * 599 / 3.6e6, rel=1e-5)
-    assert ctrl["rule_based"]["soc_used"] == pytest.approx(0.0599)
+    assert ctrl["hierarchical"]["hvac_energy_kwh"] == pytest.approx(1200 * 600 / 3.6e6, rel=1e-5)
+    assert ctrl["rule_based"]["soc_used"] == pytest.approx(0.06)
+    assert ctrl["hierarchical"]["mean_section_gap_c"] is not None
+    assert ctrl["hierarchical"]["valve_reversals_m_b"] == 0  # a constant split
+    assert ctrl["hierarchical"]["hvac_wh_per_km"] == pytest.approx(1200 / 36, rel=1e-5)
     red = m["reductions_pct"]
     assert red["door_section_drop"] == {"vs_single_layer": 50.0, "vs_rule_based": -100.0}
     assert red["mean_cabin_overshoot"]["vs_rule_based"] == pytest.approx(90.0)
     assert m["scenario"]["name"] == "synthetic"
     text = (bags / "report.md").read_text()
-    assert "**door_section_drop vs single_layer**: direction reproduced" in text
-    assert "**door_section_drop vs rule_based**: NOT reproduced" in text
-    assert "section_airflows.png" in text and "37 % of the inflow air" in text  # 55 % for 130 s, 25 % for 200 s
-    for png in ("fig6_section_temperatures.png", "fig6_section_temperatures_zoom.png",
-                "fig7_section_gap.png", "fig8_mean_cabin.png", "coolant_split.png", "section_airflows.png"):
+    # not the paper's scenario: the controllers against each other, nothing "reproduced"
+    assert m["compare_with_paper"] is False and "reproduced" not in text.lower()
+    assert "controllers compared with each other" in text and "paper [%]" not in text
+    assert "- door events: section 4 open 30 s from t = 100 s, 1 boarding" in text
+    assert "## Energy and battery" in text and "## Valve activity" in text and "## Secondary readings" in text
+    for png in ("fig6_section_temperatures.png", "fig6_section_temperatures_zoom_event1.png",
+                "fig7_section_gap.png", "fig8_mean_cabin.png", "coolant_split.png", "section_airflows.png",
+                "hvac_power_split.png", "battery.png", "coolant_temperatures.png", "vehicle_speed_energy.png",
+                "door_heat_loss.png"):
         assert (bags / "figures" / png).stat().st_size > 1000
         assert f"figures/{png}" in text
     assert (bags / "readme_tables.md").read_text() == readme_tables(m, 300.0, 0.5)
@@ -220,12 +233,13 @@ def test_failure_leaves_nothing_half_written(bags: Path, tmp_path: Path,
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("case", ["missing", "not_a_bag", "unknown_controller", "no_setpoint"])
+@pytest.mark.parametrize("case", ["missing", "not_a_bag", "unknown_controller", "no_setpoint", "no_scenario"])
 def test_bad_input_exits_2_with_one_line(case: str, tmp_path: Path, typestore: Typestore,
                                          capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / case
     expected = {"missing": "no such directory", "not_a_bag": "metadata.yaml",
-                "unknown_controller": "unknown controller 'foo'", "no_setpoint": "--setpoint"}[case]
+                "unknown_controller": "unknown controller 'foo'", "no_setpoint": "--setpoint",
+                "no_scenario": "no scenario recorded"}[case]
     if case == "not_a_bag":
         path.mkdir()
         (path / "notes.txt").write_text("hello")
@@ -233,16 +247,53 @@ def test_bad_input_exits_2_with_one_line(case: str, tmp_path: Path, typestore: T
         write_bag(typestore, path, "foo", {"controller": "foo", "cabin_setpoint_c": "22"})
     elif case == "no_setpoint":
         write_bag(typestore, path, "hierarchical", {"controller": "hierarchical"})
+    elif case == "no_scenario":
+        write_bag(typestore, path, "hierarchical", {"controller": "hierarchical", "cabin_setpoint_c": "22"})
     assert main([str(path)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and str(path) in err and expected in err
+
+
+def test_paper_scenario_report_judges_each_reduction(bags: Path) -> None:
+    """With the paper's scenario the report compares with the paper and says reproduced or not."""
+    runs = load_runs([bags / n for n in PROFILES])
+    text = report.render_report(build_metrics(runs, SCENARIO, {}, paper_scenario=True), {})
+    assert "**door_section_drop vs single_layer**: direction reproduced" in text
+    assert "**door_section_drop vs rule_based**: NOT reproduced" in text
+    assert "37 % of the inflow air" in text  # 55 % for 130 s, 25 % for 200 s
+    assert "paper [%]" in text
+
+
+@pytest.mark.parametrize("what, change", [
+    ("scenario", {"scenario": dict(SCENARIO, name="other")}),
+    ("tuning", {"custom": {"controller": "rule_based", "scenario_yaml": yaml.safe_dump(SCENARIO),
+                           "cabin_setpoint_c": str(SETPOINT), "tuning_yaml": "upper:\n  horizon_steps: 5\n"}}),
+])
+def test_bags_of_different_inputs_are_refused(bags: Path, tmp_path: Path, typestore: Typestore, what: str,
+                                              change: dict[str, Any], capsys: pytest.CaptureFixture[str]) -> None:
+    other = tmp_path / "rule_based"
+    write_bag(typestore, other, "rule_based", **change)
+    assert main([str(bags / "hierarchical"), str(other), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(other) in err and f"different {what}" in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_recovery_window_cut_short_is_refused(bags: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """t_c = 130 s + W = 500 s lies after the last step at 600 s."""
+    assert main([str(bags / "hierarchical"), "--window", "500", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "recovery window cut short" in err and "hierarchical" in err
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.slow  # renders every figure
 def test_explicit_setpoint_and_dir_name_fallback(tmp_path: Path, typestore: Typestore) -> None:
     bag = tmp_path / "single_layer"
     write_bag(typestore, bag, "single_layer", {})
-    assert main([str(bag), "--setpoint", "22", "--window", "120"]) == 0
+    scenario = tmp_path / "scenario.yaml"
+    scenario.write_text(yaml.safe_dump(SCENARIO))
+    assert main([str(bag), "--setpoint", "22", "--window", "120", "--scenario", str(scenario)]) == 0
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert list(m["controllers"]) == ["single_layer"]
     assert m["controllers"]["single_layer"]["setpoint_c"] == 22.0

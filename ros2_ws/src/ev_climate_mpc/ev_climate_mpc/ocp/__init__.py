@@ -2,6 +2,8 @@
 
 * :mod:`.spec`: ``OcpSpec`` (the problem), ``SolverOptions``, ``SolveResult`` and its statuses;
 * :mod:`.rti`: the fast path, real-time Gauss-Newton iterations with HPIPM;
+* :mod:`.hpipm_rti`: that QP in HPIPM's own layout, HPIPM called directly (the default);
+* :mod:`.hpipm_direct`: ctypes wrapper of the casadi wheel's libhpipm (no OCP knowledge);
 * :mod:`.plain`: the natural formulation with default IPOPT (bench, cross-checks);
 * :mod:`.codegen`: compiled, cached C versions of the QP-data function.
 """

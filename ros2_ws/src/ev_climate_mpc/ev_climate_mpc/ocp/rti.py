@@ -18,6 +18,11 @@ Decision vector in HPIPM's stage order ``[z_0, v_0, z_1, v_1, ..., z_N]`` with t
 state ``z_k = [x_k, u_{k-1}]`` (the copy of the previous input makes the rate bound a stage
 constraint) and the stage control ``v_k = [u_k, s_k]``, ``s_k >= 0`` the slack of the soft
 state bounds at ``x_{k+1}``; ``z_0 = [x0, u_prev]`` is fixed by its bounds.
+By default (``qp_interface="direct"``) the QP is built in HPIPM's own layout and HPIPM is
+called through its C API (:mod:`.hpipm_rti` over :mod:`.hpipm_direct`): slacks inside HPIPM,
+``z_0`` eliminated, only finite bounds, one ctypes call for the QP data and six for the solve,
+partial condensing; ``qp_interface="conic"`` keeps the previous path through CasADi's
+``conic`` (also the fallback when the library lacks a symbol).
 A failure never raises: :class:`SolveResult` carries the status and ``ok`` flag.
 """
 from __future__ import annotations
@@ -28,7 +33,7 @@ import casadi as ca
 import numpy as np
 
 from .base import OcpBase
-from .codegen import compile_functions
+from .codegen import compile_functions, compile_library
 from .spec import (
     CONVERGED, EVALUATION_ERROR, INFEASIBLE_ITERATE, NON_FINITE, QP_FAILED, RTI_STEP, OcpSpec,
     SolveResult, SolverOptions,
@@ -51,6 +56,19 @@ class MultipleShootingOcp(OcpBase):
         self.stage = self.nz + self.nv
         self.n_w = spec.horizon * self.stage + self.nz
         self._bounds()
+        #: The direct HPIPM QP (:class:`.hpipm_rti.HpipmRtiQp`), or None on the conic path.
+        self._direct = None
+        #: How the QP is solved (and why not directly, if the direct path was refused).
+        self.qp_backend = "casadi conic('hpipm')"
+        if self.options.qp_interface == "direct":
+            self._direct, why = self._make_direct()
+            if self._direct is not None:
+                self.backend, self.qp_backend = self._direct.backend, "HPIPM direct (ctypes)"
+                return
+            self.qp_backend += f" (direct HPIPM unavailable: {why})"
+        elif self.options.qp_interface != "conic":
+            raise ValueError(f"unknown qp_interface '{self.options.qp_interface}' "
+                             "(expected 'direct' or 'conic')")
         qp_data = self._qp_data(self._stage_function(self.step))
         if self.options.codegen:
             (qp_data,), self.backend = compile_functions([qp_data],
@@ -59,6 +77,28 @@ class MultipleShootingOcp(OcpBase):
         self._qp = ca.conic("qp", "hpipm",
                             {"h": qp_data.sparsity_out("hess"),
                              "a": qp_data.sparsity_out("jac_g")}, self._qp_options())
+
+    def _make_direct(self):
+        """(HpipmRtiQp, "") or (None, reason): HPIPM through its C API, checked at start-up."""
+        from .hpipm_direct import HpipmSettings, HpipmUnavailable
+        from .hpipm_rti import HpipmRtiQp
+        o, n = self.options, self.spec.horizon
+        blocks = -(-n // o.qp_cond_block) if o.qp_cond_block and o.qp_cond_block > 1 else None
+        settings = HpipmSettings(mode=o.hpipm_mode, tol=o.qp_tol, ric_alg=o.ric_alg,
+                                 iter_max=o.qp_iter_max, cond_stages=blocks)
+        try:
+            direct = HpipmRtiQp(self, settings, compile_library if o.codegen else None)
+        except HpipmUnavailable as err:
+            return None, str(err)
+        if self.spec.input_sum:
+            direct.sum_bounds[:] = (self.lbg[self._sum_rows[0]], self.ubg[self._sum_rows[0]])
+        return direct, ""
+
+    def set_input_sum_bounds(self, lo: float, hi: float) -> None:
+        """Bounds of ``sum(u_k)`` for the next solves [input units] (both QP interfaces)."""
+        super().set_input_sum_bounds(lo, hi)
+        if self._direct is not None:
+            self._direct.sum_bounds[:] = (lo, hi)
 
     # ------------------------------------------------------------------ building
     def _stage_function(self, step: ca.Function) -> ca.Function:
@@ -175,6 +215,8 @@ class MultipleShootingOcp(OcpBase):
         self.ubx[:self.nz] = z0
         t0 = time.perf_counter()
         guess = self.initial_guess(x0, u_prev) if self._guess is None else self._guess
+        if self._direct is not None:
+            return self._solve_direct(guess, p, t0)
         try:
             w, status, iters, cost, g = self._sqp(guess, p)
         except RuntimeError:  # CasADi raises on evaluation errors (e.g. NaN in F)
@@ -191,6 +233,40 @@ class MultipleShootingOcp(OcpBase):
                            cost=cost, constraint_violation=self._violation(
                                w, g, self.lbx, self.ubx, self.lbg, self.ubg),
                            u_plan=u_plan, x_plan=x_plan, slack=slack)
+
+    def _solve_direct(self, w: np.ndarray, p: np.ndarray, t0: float) -> SolveResult:
+        """The SQP of :meth:`_sqp` with every QP solved by HPIPM directly (:mod:`.hpipm_rti`).
+
+        The constraint violation reported is the last QP's largest residual: every row but
+        the dynamics gaps is in that QP (a test checks it bounds the violation of the plan).
+        """
+        d, o = self._direct, self.options
+        status, cost, it = _ITERATION_LIMIT, float("nan"), 0
+        try:
+            for it in range(1, o.max_iter + 1):
+                w_new, _, solved, cost = d.step(w, p)
+                if not solved:
+                    status = QP_FAILED
+                    break
+                w = w_new
+                if d.last_step <= o.tol_step:
+                    status = CONVERGED
+                    break
+        except RuntimeError:  # the generated QP-data function reported an error
+            return self._failed(EVALUATION_ERROR, time.perf_counter() - t0)
+        elapsed = time.perf_counter() - t0
+        finite = bool(np.all(np.isfinite(w))) and bool(np.isfinite(cost))
+        viol = d.qp_violation() if finite else float("inf")
+        if status == _ITERATION_LIMIT:
+            status = RTI_STEP if viol <= o.accept_violation else INFEASIBLE_ITERATE
+        ok = status in (CONVERGED, RTI_STEP)
+        if ok and not finite:
+            ok, status = False, NON_FINITE
+        self._guess = self._shift(w) if ok else None
+        u_plan, x_plan, slack = self.unpack(w)
+        return SolveResult(ok=ok, status=status, iterations=it, solve_time_s=elapsed,
+                           cost=cost, constraint_violation=viol, u_plan=u_plan,
+                           x_plan=x_plan, slack=slack)
 
     def _sqp(self, w: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, str, int, float, np.ndarray]:
         """Full-step Gauss-Newton SQP from ``w``: (w, status, iterations, cost, g).

@@ -45,8 +45,10 @@ class SolverOptions:
         tol_step: the SQP has converged when the QP step's largest entry is below this
             [decision-vector units: K, kg/s].
         hpipm_mode: HPIPM's interior-point preset (``speed_abs``, ``speed``, ``balance``,
-            ``robust``); ``speed`` produced NaN steps on some lower-layer QPs, ``balance``
-            none over the test scenarios.
+            ``robust``); ``speed`` produced NaN steps on some lower-layer QPs (a fifth of
+            them on the direct path): never on the lower layer; ``balance`` (the default,
+            the lower layer's) none over the test scenarios. The upper layer's measured
+            setting is ``ev_climate_mpc.upper_ocp.UPPER_SOLVER`` (robust, 1e-5).
         qp_tol: HPIPM's exit tolerance on every residual (stationarity, equality,
             inequality, complementarity) [-]; None keeps the mode's preset (1e-8 in
             ``balance``). 1e-4 took 6-8 instead of 8-12 interior-point iterations on the
@@ -61,6 +63,24 @@ class SolverOptions:
             (cached, see :func:`ev_climate_mpc.ocp.codegen.compile_functions`); SX virtual
             machine when False or when the compile fails.
         ipopt_max_iter: iteration cap of the plain IPOPT path [-] (IPOPT default 3000).
+        qp_interface: how HPIPM is called: ``direct`` (default: its C API through ctypes,
+            workspace created once, QP data written by one compiled call, HPIPM's own soft
+            constraints; :mod:`ev_climate_mpc.ocp.hpipm_rti`) or ``conic`` (CasADi's
+            ``conic`` interface, the previous path, with slack inputs and soft rows).
+            ``direct`` falls back to ``conic`` at construction when the libraries lack a
+            symbol (``qp_backend`` says why).
+        ric_alg: HPIPM's Riccati factorisation on the direct path, ``lq`` or ``cholesky``
+            (Cholesky was ~10 % faster on upper QPs but failed on 9 of 43 lower ones at 1e-6).
+        qp_iter_max: HPIPM's interior-point iteration cap on the direct path [-]; None keeps
+            the mode's preset (tests force failures with it).
+        qp_cond_block: partial condensing of the direct path's QP into blocks of about
+            this many stages (``ceil(horizon / qp_cond_block)`` stages) before HPIPM's
+            interior point; None or 1: none. Measured on recorded QPs (same iterations,
+            same solutions to 2e-5): upper (N = 30) 1.39 ms without, 0.83 / 0.85 / 0.89 ms
+            with blocks of 4 / 6 / 3 stages, 1.05 / 1.52 ms with 10 / 15; lower (N = 20)
+            0.75 ms without, 0.65-0.69 ms with blocks of 2-4, 1.13 ms with 10. (The casadi
+            wheel's BLASFEO is its generic build: fewer, larger blocks pay off only up to
+            a point, so the block size, not the number of stages, is the setting.)
     """
 
     plain: bool = False
@@ -72,6 +92,10 @@ class SolverOptions:
     hard_state_bounds: bool = False
     codegen: bool = True
     ipopt_max_iter: int = 3000
+    qp_interface: str = "direct"
+    ric_alg: str = "lq"
+    qp_iter_max: Optional[int] = None
+    qp_cond_block: Optional[int] = 4
 
 
 @dataclass(frozen=True)

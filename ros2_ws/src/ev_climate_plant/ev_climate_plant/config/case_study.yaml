@@ -33,4 +33,6 @@ solar_flux_w_m2: 0.0           # assumption: winter morning, overcast
 step_s: 1.0                    # control / publish step
 substep_s: 0.1                 # RK4 integration step (<= 0.1 s)
 blower_flow_kg_s: 0.10         # fixed for every controller; range 0.02-0.12 kg/s (fourZoneVehicleCab)
-nominal_split: [0.3, 0.3, 0.2, 0.2]   # assumption: front-heavy fixed distribution
+# nominal_split: left out = each section's share of the cabin's steady heat loss (derived from
+# the vehicle, ev_climate_plant.air_distribution): the sections sit at one temperature with
+# the door closed. The old front-heavy [0.3, 0.3, 0.2, 0.2] left a 1.5 K gap before the door.

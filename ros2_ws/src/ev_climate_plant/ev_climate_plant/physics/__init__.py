@@ -13,7 +13,8 @@ References
              also ASHRAE Handbook - Refrigeration, "infiltration through doorways".
     [Raj11]  Rajamani, Vehicle Dynamics and Control (2011), longitudinal dynamics.
     [4ZVC]   fourZoneVehicleCab (PyPI), external convection h(v).
-    Parameter sources: see the field descriptions of ``vehicle_params.VehicleParams``.
+    Parameter sources: the field descriptions of ``vehicle_params.VehicleParams``, which cite
+             the keys of docs/sources.md (heat pump [AME19] [Lee-HP] [Tang20], ADAC test [ADAC22], ...).
 
 Conventions: temperatures in degC inside the model (differences only, except where Kelvin is
 needed and converted explicitly), flows in kg/s, powers in W, state of charge in [0, 1].

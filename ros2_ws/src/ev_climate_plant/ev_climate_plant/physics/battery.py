@@ -5,7 +5,7 @@ import casadi as ca
 
 from ..vehicle_params import VehicleParams
 from .properties import KELVIN, R_GAS
-from .smooth import softplus
+from .smooth import smooth_min, softplus
 
 
 def battery_electrics(soc, t_bat, p_terminal, p: VehicleParams):
@@ -30,15 +30,27 @@ def battery_electrics(soc, t_bat, p_terminal, p: VehicleParams):
     return i, v_oc, v_oc - r * i, r, p_joule, v_oc * i
 
 
+def battery_heating_limit(q_raw, p: VehicleParams):
+    """Coolant -> battery heat flow with the hardware heating limit [W].
+
+    The cold plate would pass UA (T_c3 - T_bat), many kW with 55 degC coolant on a cold pack;
+    the pack's heating is limited to battery_heating_max_w (the BMS limits the heating power
+    to protect the cells; the Kona's battery heater is ~2 kW). Smooth min; cooling unlimited.
+    """
+    return smooth_min(q_raw, p.battery_heating_max_w, 50.0)
+
+
 def battery_rhs(t_bat, soc, tc3, i, p_joule, t_amb, p: VehicleParams):
     """Battery temperature [K/s] and SOC [1/s] with its heat flows [W].
 
-        m_bat c_bat dT_bat/dt = UA_bat (Tc3 - T_bat) + I^2 R - UA_amb (T_bat - T_amb)
+        m_bat c_bat dT_bat/dt = Q_hx,bat + I^2 R - UA_amb (T_bat - T_amb)
+        Q_hx,bat = battery_heating_limit(UA_bat (Tc3 - T_bat))
         dSOC/dt = -I / (3600 Q_Ah)
 
-    Returns (dT_bat, dSOC, q_hx_battery, q_loss).
+    Returns (dT_bat, dSOC, q_hx_battery, q_loss); the caller takes the same q_hx_battery out of
+    coolant node 3, so energy is conserved.
     """
-    q_hx = p.battery_coolant_ua_w_k * (tc3 - t_bat)
+    q_hx = battery_heating_limit(p.battery_coolant_ua_w_k * (tc3 - t_bat), p)
     q_loss = p.battery_ambient_ua_w_k * (t_bat - t_amb)
     d_t = (q_hx + p_joule - q_loss) / (p.battery_mass_kg * p.battery_cp_j_kg_k)
     d_soc = -i / (3600.0 * p.battery_capacity_ah)

@@ -1,4 +1,5 @@
-"""Cabin: sections, body and heated air (paper eq. 1-3), the heat exchanger and the door exchange."""
+"""Cabin: section air, section interior, shell and heated air (paper eq. 1-3), the heat exchanger, the
+fresh-air share and the door exchange."""
 from __future__ import annotations
 
 import casadi as ca
@@ -55,25 +56,74 @@ def door_inflows(t_s, t_amb, door_open, door_spill, geom: CabinGeometry, p: Vehi
     return ca.vertcat(*inflow)
 
 
-def cabin_rhs(t_s, t_cb, t_ha, m_a, t_c2, t_amb, speed, q_occ, q_sol, m_door, geom: CabinGeometry):
-    """Sections, cabin body and heated air (paper eq. 1-3, generic over n sections).
+def interior_rhs(t_s, t_i, q_sol, geom: CabinGeometry):
+    """Interior nodes (seats, trim, dashboard share of each section) [K/s].
 
-    Args (CasADi column vectors of length n where noted): t_s (n) section temperatures [degC],
-    t_cb body [degC], t_ha heated air [degC], m_a (n) inflow air [kg/s], t_c2 coolant after the
-    cabin HX [degC], t_amb [degC], speed [m/s], q_occ (n) occupant heat [W], q_sol solar heat
-    into the body [W], m_door (n) ambient air entering through doors [kg/s].
+        C_ii dT_ii/dt = (h A)_int,i (T_si - T_ii) + share_i Q_sol
 
-    Returns (dT_s (n), dT_cb, dT_ha, powers) with powers a dict of [W] terms.
+    The interior is insulated from outside (its only path is its section's air), so it warms
+    towards the cabin temperature; the solar heat transmitted by the glazing is absorbed here.
+    Returns (dT_i (n), q_to_air: list of n interior -> section air heat flows [W]).
+    """
+    q_to_air = [geom.interior_ua_w_k[i] * (t_i[i] - t_s[i]) for i in range(geom.n)]
+    d = [(geom.solar_share[i] * q_sol - q_to_air[i]) / geom.interior_capacity_j_k[i] for i in range(geom.n)]
+    return ca.vertcat(*d), q_to_air
+
+
+def shell_rhs(t_s, t_cb, t_amb, speed, geom: CabinGeometry):
+    """Shell and glazing node T_cb (the paper's cabin body, eq. 1b) [K/s].
+
+        C_cb dT_cb/dt = sum_i alpha_in A_cb,i (T_si - T_cb) - h(v) A_out (T_cb - T_amb)
 
     Deviation from the paper: eq. (1) uses alpha_cab for the air side and alpha_cb for the body
     side of the same interface; here ONE inner conductance alpha_in A_cb,i is used on both sides
-    so that the heat leaving the air equals the heat entering the body (energy conservation).
-    Eq. (1)'s body-to-ambient term uses the speed-dependent outer coefficient h(v) A_out.
-    The heated-air inlet is the flow-weighted mean of the sections (recirculation).
+    so that the heat leaving the air equals the heat entering the shell (energy conservation).
+    Returns (dT_cb, q_to_air: list of n shell -> section air flows [W], q_outer shell -> ambient [W]).
+    """
+    q_to_air = [geom.inner_ua_w_k[i] * (t_cb - t_s[i]) for i in range(geom.n)]
+    q_outer = outer_htc(speed) * geom.outer_area_m2 * (t_cb - t_amb)
+    return (-sum(q_to_air) - q_outer) / geom.body_capacity_j_k, q_to_air, q_outer
+
+
+def hvac_inlet(m_a, t_s, t_ha, t_amb, geom: CabinGeometry):
+    """Air entering the heated-air node: (1 - f) recirculated section air + f outside air.
+
+    The HVAC draws sum_i m_a,i; the recirculated part (1 - f) m_a,i leaves section i at T_si,
+    the fresh part f m_a,i comes from outside and the same mass of cabin air leaves through the
+    body leaks at the section temperatures. The section equations do not change (every section
+    gets m_a,i at T_ha and loses m_a,i at T_si either way).
+    Returns (q_in [W], the enthalpy flow into the heated-air node relative to T_ha;
+    q_vent [W] = f sum_i m_a,i c_a (T_si - T_amb), the ventilation loss).
+    """
+    f, c_a = geom.fresh_air_fraction, geom.c_a
+    q_in = sum(m_a[i] * c_a * ((1.0 - f) * t_s[i] + f * t_amb - t_ha) for i in range(geom.n))
+    q_vent = sum(f * m_a[i] * c_a * (t_s[i] - t_amb) for i in range(geom.n))
+    return q_in, q_vent
+
+
+def cabin_rhs(t_s, t_i, t_cb, t_ha, m_a, t_c2, t_amb, speed, q_occ, q_sol, m_door, geom: CabinGeometry):
+    """Section air, section interior, shell and heated air (paper eq. 1-3, generic over n sections).
+
+    Args (CasADi column vectors of length n where noted): t_s (n) section air [degC], t_i (n)
+    section interior [degC], t_cb shell [degC], t_ha heated air [degC], m_a (n) inflow air
+    [kg/s], t_c2 coolant after the cabin HX [degC], t_amb [degC], speed [m/s], q_occ (n)
+    occupant heat [W], q_sol solar heat transmitted by the glazing [W], m_door (n) ambient air
+    entering through doors [kg/s].
+
+    Section air (paper eq. 3 with Q_add = occupants - door + inter-section exchange, and the
+    body term split into the shell and the section's own interior):
+        m_si c_a dT_si/dt = m_a,i c_a (T_ha - T_si) + (h A)_int,i (T_ii - T_si)
+                            + alpha_in A_cb,i (T_cb - T_si) + sum_j x_ij c_a (T_sj - T_si)
+                            + Q_occ,i - m_door,i c_a (T_si - T_amb)
+    Heated air (eq. 2, with the fresh-air share of ``hvac_inlet``):
+        m_a c_a dT_ha/dt = sum_i m_a,i c_a ((1 - f) T_si + f T_amb - T_ha) + Gamma_HX (T_c2 - T_ha)
+
+    Returns (dT_s (n), dT_i (n), dT_cb, dT_ha, powers) with powers a dict of [W] terms.
     """
     n = geom.n
     c_a = geom.c_a
-    q_body = [geom.inner_ua_w_k[i] * (t_cb - t_s[i]) for i in range(n)]   # body -> section i
+    dti, q_int = interior_rhs(t_s, t_i, q_sol, geom)
+    d_tcb, q_shell, q_outer = shell_rhs(t_s, t_cb, t_amb, speed, geom)
     q_door = [m_door[i] * c_a * (t_s[i] - t_amb) for i in range(n)]       # lost through doors
     dts = []
     for i in range(n):
@@ -83,21 +133,20 @@ def cabin_rhs(t_s, t_cb, t_ha, m_a, t_c2, t_amb, speed, q_occ, q_sol, m_door, ge
             if j != i and geom.exchange_kg_s[i, j] > 0:
                 q_mix = q_mix + geom.exchange_kg_s[i, j] * c_a * (t_s[j] - t_s[i])
         q_add = q_occ[i] - q_door[i] + q_mix                              # eq. (3): Q_add,i
-        dts.append((q_body[i] + q_inflow + q_add) / geom.capacity_j_k[i])
-    q_outer = outer_htc(speed) * geom.outer_area_m2 * (t_cb - t_amb)      # body -> ambient
-    d_tcb = (-sum(q_body) - q_outer + q_sol) / geom.body_capacity_j_k     # eq. (1b), body
-    q_hx = hx_heat(t_c2, t_ha, geom.hx_conductance_w_k)                       # eq. (2): Gamma_HX (T_c2 - T_ha)
-    q_return = sum(m_a[i] * c_a * (t_s[i] - t_ha) for i in range(n))      # eq. (2): m_a c_a (T_ret - T_ha)
-    d_tha = (q_return + q_hx) / geom.heated_air_capacity_j_k
+        dts.append((q_int[i] + q_shell[i] + q_inflow + q_add) / geom.capacity_j_k[i])
+    q_hx = hx_heat(t_c2, t_ha, geom.hx_conductance_w_k)                   # eq. (2): Gamma_HX (T_c2 - T_ha)
+    q_in, q_vent = hvac_inlet(m_a, t_s, t_ha, t_amb, geom)
+    d_tha = (q_in + q_hx) / geom.heated_air_capacity_j_k
     powers = {
-        "q_outer": q_outer,
+        "q_outer": q_outer + q_vent,                                      # shell + ventilation -> ambient
+        "q_vent": q_vent,
         "q_door": ca.vertcat(*q_door),
         "q_door_total": sum(q_door),
         "q_hx_cabin": q_hx,
         "q_occ_total": sum(q_occ[i] for i in range(n)),
         "q_sol": q_sol,
     }
-    return ca.vertcat(*dts), d_tcb, d_tha, powers
+    return ca.vertcat(*dts), dti, d_tcb, d_tha, powers
 
 
 def hx_heat(t_c2, t_ha, conductance: float):

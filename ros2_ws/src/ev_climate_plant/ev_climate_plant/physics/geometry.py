@@ -11,32 +11,49 @@ from ..vehicle_params import VehicleParams
 
 @dataclass(frozen=True)
 class CabinGeometry:
-    """Numeric cabin description for n sections (n = 4 plant/lower layer, n = 1 lumped)."""
+    """Numeric cabin description for n sections (n = 4 plant/lower layer, n = 1 lumped).
 
-    capacity_j_k: np.ndarray        # C_si: section air + air-coupled interior [J/K]
-    inner_ua_w_k: np.ndarray        # alpha_in * A_cb,i [W/K]
-    exchange_kg_s: np.ndarray       # symmetric inter-section mass exchange, zero diagonal [kg/s]
-    spill: np.ndarray               # spill[k, i]: share of the plume of door k reaching section i [-]
-    heated_air_capacity_j_k: float  # m_a c_a of the heated air node, as in paper eq. (2) [J/K]
-    body_capacity_j_k: float        # m_cb c_cb [J/K]
-    hx_conductance_w_k: float       # Gamma_HX [W/K]
-    outer_area_m2: float            # A_out [m^2]
-    c_a: float                      # c_a [J/(kg K)]
+    Per section i: an air node (capacity m_si c_a, paper eq. 3) and an interior node (seats,
+    trim, dashboard share) coupled to it by a finite h A; one shell/glazing node (the paper's
+    cabin body T_cb) faces every section's air and the outside.
+    """
+
+    capacity_j_k: np.ndarray            # C_si = m_si c_a: section air only (paper eq. 3) [J/K]
+    interior_capacity_j_k: np.ndarray   # C_ii: interior node of section i [J/K]
+    interior_ua_w_k: np.ndarray         # (h A)_int,i: section air <-> its interior [W/K]
+    inner_ua_w_k: np.ndarray            # alpha_in * A_cb,i: section air <-> shell [W/K]
+    exchange_kg_s: np.ndarray           # symmetric inter-section mass exchange, zero diagonal [kg/s]
+    spill: np.ndarray                   # spill[k, i]: share of the plume of door k reaching section i [-]
+    solar_share: np.ndarray             # share of the transmitted solar heat absorbed by interior i [-]
+    heated_air_capacity_j_k: float      # m_a c_a of the heated air node, as in paper eq. (2) [J/K]
+    body_capacity_j_k: float            # m_cb c_cb of the shell and glazing [J/K]
+    hx_conductance_w_k: float           # Gamma_HX [W/K]
+    outer_area_m2: float                # A_out [m^2]
+    fresh_air_fraction: float           # share of the inflow air taken from outside [-]
+    c_a: float                          # c_a [J/(kg K)]
 
     @property
     def n(self) -> int:
         return len(self.capacity_j_k)
 
 
-def section_capacities(p: VehicleParams) -> np.ndarray:
-    """C_si = m_si c_a + share of the interior capacity [J/K].
+def section_air_capacities(p: VehicleParams) -> np.ndarray:
+    """C_si = m_si c_a: the section's air only, as in paper eq. (3) [J/K]."""
+    return np.asarray(p.section_air_fractions, dtype=float) * p.cabin_air_mass_kg * p.air_cp_j_kg_k
 
-    Assumption: seats and trim near each section exchange heat with its air fast enough to act
-    as part of the section's capacity; without it a 30 s door opening would drop a 0.9 kg air
-    section to ambient within seconds, which the paper's measurements do not show.
+
+def interior_capacities(p: VehicleParams) -> np.ndarray:
+    """C_ii: heat capacity of the interior (seats, trim, dashboard, carpet) near section i [J/K].
+
+    Split like the air (section_air_fractions), so that the capacity-weighted means of the
+    sections are also the air-mass-weighted means and the lumped model aggregates exactly.
     """
-    frac = np.asarray(p.section_air_fractions, dtype=float)
-    return frac * (p.cabin_air_mass_kg * p.air_cp_j_kg_k + p.interior_capacity_j_k)
+    return np.asarray(p.section_air_fractions, dtype=float) * p.interior_capacity_j_k
+
+
+def interior_conductances(p: VehicleParams) -> np.ndarray:
+    """(h A)_int,i between the air of section i and its interior [W/K], split like the air."""
+    return np.asarray(p.section_air_fractions, dtype=float) * p.interior_ua_w_k
 
 
 def _exchange_matrix(p: VehicleParams) -> np.ndarray:
@@ -70,16 +87,24 @@ def _spill_matrix(p: VehicleParams) -> np.ndarray:
 
 
 def cabin_geometry(p: VehicleParams, lumped: bool = False) -> CabinGeometry:
-    """Four-section geometry, or its one-section aggregate (sums of capacities and areas)."""
-    cap = section_capacities(p)
-    ua = p.inner_htc_w_m2k * np.asarray(p.body_inner_area_m2, dtype=float)
+    """Four-section geometry, or its one-section aggregate (sums of capacities and conductances)."""
+    per_section = dict(
+        capacity_j_k=section_air_capacities(p),
+        interior_capacity_j_k=interior_capacities(p),
+        interior_ua_w_k=interior_conductances(p),
+        inner_ua_w_k=p.inner_htc_w_m2k * np.asarray(p.body_inner_area_m2, dtype=float),
+    )
     common = dict(
         heated_air_capacity_j_k=p.cabin_air_mass_kg * p.air_cp_j_kg_k,
         body_capacity_j_k=p.body_mass_kg * p.body_cp_j_kg_k,
         hx_conductance_w_k=p.hx_conductance_w_k,
         outer_area_m2=p.body_outer_area_m2,
+        fresh_air_fraction=p.fresh_air_fraction,
         c_a=p.air_cp_j_kg_k,
     )
     if lumped:
-        return CabinGeometry(np.array([cap.sum()]), np.array([ua.sum()]), np.zeros((1, 1)), np.zeros((1, 1)), **common)
-    return CabinGeometry(cap, ua, _exchange_matrix(p), _spill_matrix(p), **common)
+        sums = {k: np.array([v.sum()]) for k, v in per_section.items()}
+        return CabinGeometry(**sums, exchange_kg_s=np.zeros((1, 1)), spill=np.zeros((1, 1)),
+                             solar_share=np.ones(1), **common)
+    return CabinGeometry(**per_section, exchange_kg_s=_exchange_matrix(p), spill=_spill_matrix(p),
+                         solar_share=np.asarray(p.section_air_fractions, dtype=float), **common)

@@ -19,7 +19,7 @@ from .battery import battery_electrics, battery_rhs
 from .cabin import cabin_rhs, door_inflows
 from .coolant import COOLANT_NODES, coolant_rhs
 from .geometry import cabin_geometry
-from .heaters import auxiliary_electric, heat_pump
+from .heaters import blower_electric, heater, pump_electric
 from .integrator import rk4_step_function
 
 _TC1, _TC2, _TC3 = (COOLANT_NODES.index(n) for n in ("tc1", "tc2", "tc3"))
@@ -42,7 +42,7 @@ class _Model:
 # Full plant
 # --------------------------------------------------------------------------------------------
 class PlantModel(_Model):
-    """Full plant: coolant loop, heated air, four sections, body, battery, SOC (layout ``STATE``)."""
+    """Full plant: coolant loop, heated air, four section air + interior nodes, shell, battery, SOC (``STATE``)."""
 
     def __init__(self, p: VehicleParams) -> None:
         self.p = p
@@ -62,7 +62,8 @@ class PlantModel(_Model):
     def _equations(self, x, u, d):
         p, g = self.p, self.geom
         tc = x[STATE.slice("coolant")]
-        t_ha, t_s, t_cb = x[STATE.index("t_ha")], x[STATE.slice("sections")], x[STATE.index("t_cb")]
+        t_ha, t_cb = x[STATE.index("t_ha")], x[STATE.index("t_cb")]
+        t_s, t_i = x[STATE.slice("sections")], x[STATE.slice("interior")]
         t_bat, soc = x[STATE.index("t_bat")], x[STATE.index("soc")]
         m_b, m_c, m_a = u[INPUT.index("m_b")], u[INPUT.index("m_c")], u[INPUT.slice("airflow")]
         t_amb, speed = d[DISTURBANCE.index("t_amb")], d[DISTURBANCE.index("speed")]
@@ -73,10 +74,10 @@ class PlantModel(_Model):
         door_spill = d[DISTURBANCE.slice("door_spill")]
 
         m_door = door_inflows(t_s, t_amb, door_open, door_spill, g, p)
-        dts, dtcb, dtha, cab = cabin_rhs(t_s, t_cb, t_ha, m_a, tc[_TC2], t_amb, speed, q_occ, q_sol, m_door,
-                                         g)
+        dts, dti, dtcb, dtha, cab = cabin_rhs(t_s, t_i, t_cb, t_ha, m_a, tc[_TC2], t_amb, speed, q_occ, q_sol,
+                                              m_door, g)
         loop = _coolant_loop_and_battery(tc, t_bat, soc, m_b, m_c, ca.sum1(m_a), cab["q_hx_cabin"], t_amb, p_trac, p)
-        xdot = ca.vertcat(loop["dtc"], dtha, dts, dtcb, loop["dt_bat"], loop["dsoc"])   # STATE order
+        xdot = ca.vertcat(loop["dtc"], dtha, dts, dti, dtcb, loop["dt_bat"], loop["dsoc"])   # STATE order
         outputs = _common_outputs(loop, cab)
         outputs.update({name: cab["q_door"][i] for i, name in enumerate(OUTPUT.groups["q_door"])})
         outputs["m_door_kg_s"] = ca.sum1(m_door)
@@ -108,15 +109,16 @@ def _coolant_loop_and_battery(tc, t_bat, soc, m_b, m_c, m_a_total, q_hx_cabin, t
                               p: VehicleParams) -> dict:
     """Heater, coolant loop, electrics and battery (the integrated thermal management system):
     the part shared by PlantModel and LumpedModel. tc is in ``COOLANT_NODES`` order."""
-    q_heat, q_hp, q_ptc, p_heater, _cop = heat_pump(tc[_TC1], t_amb, p)
-    p_hvac = p_heater + auxiliary_electric(m_b, m_c, m_a_total, p)
+    heat = heater(tc[_TC1], t_amb, m_b + m_c, p)
+    p_blower, p_pump = blower_electric(m_a_total, p), pump_electric(m_b, m_c, p)
+    p_hvac = heat.p_elec + p_blower + p_pump
     p_term = p_trac + p_hvac + p.auxiliary_power_w
     i, v_oc, v_term, r, p_joule, p_chem = battery_electrics(soc, t_bat, p_term, p)
-    q_hx_bat = p.battery_coolant_ua_w_k * (tc[_TC3] - t_bat)
-    dtc, q_loss_cool = coolant_rhs(tc, m_b, m_c, q_heat, q_hx_cabin, q_hx_bat, t_amb, p)
-    dt_bat, dsoc, _q_hx, q_loss_bat = battery_rhs(t_bat, soc, tc[_TC3], i, p_joule, t_amb, p)
-    return dict(dtc=dtc, dt_bat=dt_bat, dsoc=dsoc, q_heat=q_heat, q_hp=q_hp, q_ptc=q_ptc,
-                p_heater=p_heater, p_hvac=p_hvac, p_term=p_term, p_trac=p_trac, i=i, v_oc=v_oc,
+    dt_bat, dsoc, q_hx_bat, q_loss_bat = battery_rhs(t_bat, soc, tc[_TC3], i, p_joule, t_amb, p)
+    dtc, q_loss_cool = coolant_rhs(tc, m_b, m_c, heat.q, q_hx_cabin, q_hx_bat, t_amb, p)   # same q_hx_bat
+    return dict(dtc=dtc, dt_bat=dt_bat, dsoc=dsoc, q_heat=heat.q, q_hp=heat.q_hp, q_ptc=heat.q_ptc,
+                p_heater=heat.p_elec, p_hp=heat.p_hp_elec, p_ptc=heat.p_ptc_elec, p_blower=p_blower,
+                p_pump=p_pump, p_hvac=p_hvac, p_term=p_term, p_trac=p_trac, i=i, v_oc=v_oc,
                 v_term=v_term, r=r, p_joule=p_joule, p_chem=p_chem, q_hx_bat=q_hx_bat,
                 q_loss=q_loss_cool + q_loss_bat)
 
@@ -125,10 +127,11 @@ def _common_outputs(loop: dict, cab: dict) -> dict:
     return {
         "q_heater_w": loop["q_heat"], "q_heat_pump_w": loop["q_hp"], "q_ptc_w": loop["q_ptc"],
         "p_heater_elec_w": loop["p_heater"], "cop": loop["q_heat"] / (loop["p_heater"] + 1e-3),
-        "p_hvac_elec_w": loop["p_hvac"], "i_bat_a": loop["i"], "v_oc_v": loop["v_oc"],
+        "p_hvac_elec_w": loop["p_hvac"], "p_heat_pump_elec_w": loop["p_hp"], "p_ptc_elec_w": loop["p_ptc"],
+        "p_blower_elec_w": loop["p_blower"], "p_pump_elec_w": loop["p_pump"], "i_bat_a": loop["i"], "v_oc_v": loop["v_oc"],
         "v_bat_v": loop["v_term"], "r_bat_ohm": loop["r"], "p_bat_w": loop["p_term"],
         "p_joule_w": loop["p_joule"], "q_hx_cabin_w": cab["q_hx_cabin"], "q_hx_battery_w": loop["q_hx_bat"],
-        "q_ambient_loss_w": cab["q_outer"] + loop["q_loss"],
+        "q_ambient_loss_w": cab["q_outer"] + loop["q_loss"], "q_vent_w": cab["q_vent"],
     }
 
 
@@ -150,6 +153,7 @@ def plant_capacities(p: VehicleParams) -> np.ndarray:
     c[STATE.slice("coolant")] = np.asarray(p.coolant_node_mass_kg) * p.coolant_cp_j_kg_k
     c[STATE.index("t_ha")] = g.heated_air_capacity_j_k
     c[STATE.slice("sections")] = g.capacity_j_k
+    c[STATE.slice("interior")] = g.interior_capacity_j_k
     c[STATE.index("t_cb")] = g.body_capacity_j_k
     c[STATE.index("t_bat")] = p.battery_mass_kg * p.battery_cp_j_kg_k
     return c
@@ -164,7 +168,17 @@ def stored_energy(x_full: np.ndarray, p: VehicleParams) -> float:
 # Upper-layer predictor (paper X_H)
 # --------------------------------------------------------------------------------------------
 class LumpedModel(_Model):
-    """One-section cabin + coolant + battery: x_H (9), u_H = [m_b, m_c], d_H (6), layouts ``LUMPED_*``."""
+    """One-section cabin + coolant + battery: x_H (10), u_H = [m_b, m_c], d_H (6), layouts ``LUMPED_*``.
+
+    Built from the same component functions as the plant with the one-section geometry (sums of
+    the capacities and conductances). It is the exact energy aggregate of the plant's cabin for
+    the interior coupling, the inter-section exchange (cancels), occupants, the heated air and
+    the coolant/battery part; it is NOT exact for (a) the inflow and return air, which the plant
+    weights by the section flows and the lumped model by the air masses (equal only when the
+    split equals section_air_fractions or the sections are at one temperature), (b) the shell
+    coupling when body_inner_area_m2 is not proportional to section_air_fractions, and (c) the
+    doors, which the upper layer does not predict (no door disturbance in d_H, as in the paper).
+    """
 
     def __init__(self, p: VehicleParams) -> None:
         self.p = p
@@ -174,14 +188,16 @@ class LumpedModel(_Model):
         u = ca.SX.sym("u", self.nu)
         d = ca.SX.sym("d", self.nd)
         tc = x[LUMPED_STATE.slice("coolant")]
-        t_ha, t_cab, t_cb, t_bat, soc = (x[LUMPED_STATE.index(n)] for n in ("t_ha", "t_cab", "t_cb", "t_bat", "soc"))
+        t_ha, t_cab, t_int, t_cb, t_bat, soc = (
+            x[LUMPED_STATE.index(n)] for n in ("t_ha", "t_cab", "t_int", "t_cb", "t_bat", "soc"))
         t_amb, speed, p_trac, q_occ, q_sol, m_a = (
             d[LUMPED_DISTURBANCE.index(n)] for n in ("t_amb", "speed", "p_traction", "q_occ_total", "q_sol", "m_a_total"))
         m_b, m_c = u[LUMPED_INPUT.index("m_b")], u[LUMPED_INPUT.index("m_c")]
-        dts, dtcb, dtha, cab = cabin_rhs(ca.vertcat(t_cab), t_cb, t_ha, ca.vertcat(m_a), tc[_TC2], t_amb, speed,
-                                         ca.vertcat(q_occ), q_sol, ca.SX.zeros(1), self.geom)
+        dts, dti, dtcb, dtha, cab = cabin_rhs(ca.vertcat(t_cab), ca.vertcat(t_int), t_cb, t_ha, ca.vertcat(m_a),
+                                              tc[_TC2], t_amb, speed, ca.vertcat(q_occ), q_sol, ca.SX.zeros(1),
+                                              self.geom)
         loop = _coolant_loop_and_battery(tc, t_bat, soc, m_b, m_c, m_a, cab["q_hx_cabin"], t_amb, p_trac, p)
-        xdot = ca.vertcat(loop["dtc"], dtha, dts, dtcb, loop["dt_bat"], loop["dsoc"])   # LUMPED_STATE order
+        xdot = ca.vertcat(loop["dtc"], dtha, dts, dti, dtcb, loop["dt_bat"], loop["dsoc"])   # LUMPED_STATE order
         self.ode = ca.Function("lumped_ode", [x, u, d], [xdot], ["x", "u", "d"], ["xdot"])
         outs = _common_outputs(loop, cab)
         self.output_names = tuple(outs)
@@ -192,7 +208,10 @@ class LumpedModel(_Model):
 # Lower-layer predictor (paper X_L, f_open)
 # --------------------------------------------------------------------------------------------
 class SectionModel(_Model):
-    """Four sections + heated air + body with doors: x_L (6), u_L = m_a1..4, d_L (16), layouts ``SECTION_*``."""
+    """Section air + interior, heated air and shell with doors: x_L (10), u_L = m_a1..4, d_L (16), ``SECTION_*``.
+
+    The same ``cabin_rhs`` as the plant, so its cabin dynamics equal the plant's exactly given T_c2.
+    """
 
     def __init__(self, p: VehicleParams) -> None:
         self.p = p
@@ -201,7 +220,7 @@ class SectionModel(_Model):
         x = ca.SX.sym("x", self.nx)
         u = ca.SX.sym("u", self.nu)
         d = ca.SX.sym("d", self.nd)
-        t_s = x[SECTION_STATE.slice("sections")]
+        t_s, t_i = x[SECTION_STATE.slice("sections")], x[SECTION_STATE.slice("interior")]
         t_ha, t_cb = x[SECTION_STATE.index("t_ha")], x[SECTION_STATE.index("t_cb")]
         t_amb, speed, tc2 = (d[SECTION_DISTURBANCE.index(n)] for n in ("t_amb", "speed", "tc2"))
         q_occ, q_sol = d[SECTION_DISTURBANCE.slice("q_occ")], d[SECTION_DISTURBANCE.index("q_sol")]
@@ -209,25 +228,27 @@ class SectionModel(_Model):
         door_spill = d[SECTION_DISTURBANCE.slice("door_spill")]
         m_a = u[SECTION_INPUT.slice("airflow")]
         m_door = door_inflows(t_s, t_amb, door_open, door_spill, self.geom, p)
-        dts, dtcb, dtha, _cab = cabin_rhs(t_s, t_cb, t_ha, m_a, tc2, t_amb, speed, q_occ, q_sol, m_door,
-                                          self.geom)
-        xdot = ca.vertcat(dts, dtha, dtcb)   # SECTION_STATE order
+        dts, dti, dtcb, dtha, _cab = cabin_rhs(t_s, t_i, t_cb, t_ha, m_a, tc2, t_amb, speed, q_occ, q_sol, m_door,
+                                               self.geom)
+        xdot = ca.vertcat(dts, dti, dtha, dtcb)   # SECTION_STATE order
         self.ode = ca.Function("section_ode", [x, u, d], [xdot], ["x", "u", "d"], ["xdot"])
 
 
 def section_state(x_full: np.ndarray) -> np.ndarray:
-    """x_L (``SECTION_STATE``: t_s1..t_s4, t_ha, t_cb) from the full plant state."""
+    """x_L (``SECTION_STATE``: t_s1..t_s4, t_i1..t_i4, t_ha, t_cb) from the full plant state."""
     x = np.asarray(x_full, dtype=float).ravel()
     return x[STATE.indices(SECTION_STATE.names)]
 
 
 def lumped_state(x_full: np.ndarray, p: VehicleParams) -> np.ndarray:
-    """x_H from the full plant state; T_cab is the air-mass-weighted mean of the sections.
+    """x_H from the full plant state.
 
-    The interior share of each section's capacity is split like its air, so this weighting is
-    also the capacity weighting and the lumped state holds the same stored energy.
+    T_cab is the air-mass-weighted mean of the section air, T_int the same-weighted mean of the
+    interior nodes; both capacities are split like the air, so these are the capacity-weighted
+    means and the lumped state holds the same stored energy as the plant state.
     """
     x = np.asarray(x_full, dtype=float).ravel()
     w = np.asarray(p.section_air_fractions, dtype=float)
-    t_cab = float(w @ x[STATE.slice("sections")] / w.sum())
-    return np.array([t_cab if name == "t_cab" else x[STATE.index(name)] for name in LUMPED_STATE.names])
+    lumped = {"t_cab": float(w @ x[STATE.slice("sections")] / w.sum()),
+              "t_int": float(w @ x[STATE.slice("interior")] / w.sum())}
+    return np.array([lumped[n] if n in lumped else x[STATE.index(n)] for n in LUMPED_STATE.names])

@@ -1,0 +1,121 @@
+"""``scripts/echo TOPIC``: print a topic's messages, live or from a bag, like ``ros2 topic echo``.
+
+Live: joins the DDS domain of ``ROS_DOMAIN_ID`` (``scripts/graph`` prints it), waits for the
+topic to appear, subscribes with a QoS compatible with its publishers (transient-local
+publishers' history included) and prints each message as YAML followed by ``---``, or as CSV
+(``--csv``: a header row, then one row per message). ``--once`` stops after the first message,
+``--count N`` after N. ``--bag BAG``: the same from a recorded bag, in log-time order.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import signal
+import sys
+import time
+from typing import Any, Sequence, TextIO
+
+import yaml
+
+from .bag_csv import decoded_messages
+from .cli import command_line, refuse
+from .message_fields import flatten, to_data
+from .records import BagError
+
+DEFAULT_WAIT_S = 10.0
+
+
+class Printer:
+    """Writes messages as YAML documents or CSV rows (header from the first message)."""
+
+    def __init__(self, out: TextIO, as_csv: bool) -> None:
+        self._out = out
+        self._csv = csv.writer(out) if as_csv else None
+        self._columns: list[str] | None = None
+
+    def write(self, msg: Any) -> None:
+        if self._csv is None:
+            self._out.write(yaml.safe_dump(to_data(msg), sort_keys=False, default_flow_style=None) + '---\n')
+        else:
+            row = flatten(msg)
+            if self._columns is None:
+                self._columns = list(row)
+                self._csv.writerow(self._columns)
+            self._csv.writerow([row[c] for c in self._columns])
+        self._out.flush()
+
+
+def echo_live(topic: str, printer: Printer, limit: int | None, wait_s: float, ros_args: list[str]) -> int:
+    """Subscribe to ``topic`` on the live graph and print ``limit`` messages (None: until Ctrl-C)."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
+
+    from .qos import adapt_to_offers, profile_to_dict
+    from .recorder_node import message_class
+
+    stop = {'now': False}
+    signal.signal(signal.SIGINT, lambda *_: stop.update(now=True))
+    context = Context()
+    rclpy.init(args=ros_args, context=context, signal_handler_options=SignalHandlerOptions.NO)
+    node = Node('echo', context=context, start_parameter_services=False)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    received = []
+    try:
+        deadline = time.monotonic() + wait_s
+        infos = []
+        while not infos and not stop['now']:
+            infos = node.get_publishers_info_by_topic(topic)
+            if not infos and time.monotonic() > deadline:
+                return refuse('echo', f'no publisher of {topic} after {wait_s:g} s on ROS_DOMAIN_ID '
+                                      f'{context.get_domain_id()} (scripts/graph prints its domain)')
+            executor.spin_once(timeout_sec=0.05)
+        if stop['now']:
+            return 130
+        msg_type = message_class(infos[0].topic_type)
+        qos = adapt_to_offers([profile_to_dict(i.qos_profile) for i in infos], depth=100)
+        node.create_subscription(msg_type, topic, lambda m: (received.append(m), printer.write(m)), qos)
+        while not stop['now'] and (limit is None or len(received) < limit) and context.ok():
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        context.try_shutdown()
+    return 130 if stop['now'] and limit is not None and len(received) < limit else 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: print messages; exit 0, 2 on a bad argument, bag or missing topic."""
+    full, own = command_line('echo', argv)
+    parser = argparse.ArgumentParser(prog='echo', description=__doc__.split('\n\n')[0].split(': ', 1)[1])
+    parser.add_argument('topic', help='topic name, e.g. /plant/cabin')
+    parser.add_argument('--bag', metavar='BAG', help='read the topic from this bag instead of the live graph')
+    parser.add_argument('--csv', action='store_true', help='CSV: a header row, then one row per message')
+    limit = parser.add_mutually_exclusive_group()
+    limit.add_argument('--once', action='store_true', help='print the first message, then exit')
+    limit.add_argument('--count', type=int, metavar='N', help='print N messages, then exit')
+    parser.add_argument('--wait', type=float, default=DEFAULT_WAIT_S, metavar='S',
+                        help=f'live: wait up to S seconds for a publisher (default {DEFAULT_WAIT_S:g})')
+    args = parser.parse_args(own)
+    count = 1 if args.once else args.count
+    if count is not None and count < 1:
+        return refuse('echo', f'--count {count} must be >= 1')
+    printer = Printer(sys.stdout, args.csv)
+    if args.bag is None:
+        return echo_live(args.topic, printer, count, args.wait, full)
+    try:
+        for index, (_, msg) in enumerate(decoded_messages(args.bag, args.topic)):
+            if count is not None and index >= count:
+                break
+            printer.write(msg)
+    except (BagError, ImportError, ValueError) as err:
+        return refuse('echo', err)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

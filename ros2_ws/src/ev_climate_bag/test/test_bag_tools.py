@@ -1,0 +1,86 @@
+"""bag-info, echo --bag and bag-to-csv on a bag written like the recorder writes one."""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
+
+from ev_climate_bag.bag_csv import export_csv
+from ev_climate_bag.bag_info import bag_info
+from ev_climate_bag.qos import profile_to_dict
+from ev_climate_bag.records import BagError
+from ev_climate_bag.writer import BagWriter
+from ev_climate_msgs.msg import CabinState, DoorEvent
+
+N = 5
+START_NS = 2_000_000_000
+
+
+def make_bag(bag: Path) -> list[CabinState]:
+    cabins = []
+    with BagWriter(bag) as writer:
+        writer.add_topic('/plant/cabin', 'ev_climate_msgs/msg/CabinState',
+                         [profile_to_dict(QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))])
+        writer.add_topic('/plant/door', 'ev_climate_msgs/msg/DoorEvent', [profile_to_dict(QoSProfile(
+            depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))])
+        for i in range(N):
+            msg = CabinState(section_temperature_c=[20.0 + i, 21.0, 22.0, 23.5], occupants=[1, 0, 0, i],
+                             door_open=[False, False, False, i % 2 == 1])
+            msg.header.stamp.sec = i
+            cabins.append(msg)
+            writer.write('/plant/cabin', serialize_message(msg), START_NS + i * 10**9, START_NS + i * 10**9)
+        writer.write('/plant/door', serialize_message(DoorEvent(section=4, open=True)), START_NS, START_NS)
+    return cabins
+
+
+def test_bag_info_names_duration_span_counts_types_and_qos(tmp_path: Path) -> None:
+    make_bag(tmp_path / 'bag')
+    text = bag_info(tmp_path / 'bag')
+    assert 'Duration:          4.000000000s' in text
+    assert 'Start:             Jan 01 1970 00:00:02.000000000 UTC (2.000000000)' in text
+    assert 'End:               Jan 01 1970 00:00:06.000000000 UTC (6.000000000)' in text
+    assert f'Messages:          {N + 1}' in text and 'Storage id:        mcap' in text
+    assert (f'Topic: /plant/cabin | Type: ev_climate_msgs/msg/CabinState | Count: {N} | '
+            'Serialization Format: cdr | QoS: reliable, volatile, keep_last 50') in text
+    assert 'Topic: /plant/door | Type: ev_climate_msgs/msg/DoorEvent | Count: 1 |' in text
+    assert 'reliable, transient_local, keep_last 100' in text
+
+
+def test_csv_export_holds_every_field_of_every_message(tmp_path: Path) -> None:
+    cabins = make_bag(tmp_path / 'bag')
+    counts = export_csv(tmp_path / 'bag', tmp_path / 'csv')
+    assert counts == {'/plant/cabin': N, '/plant/door': 1}
+    with open(tmp_path / 'csv' / 'plant_cabin.csv', newline='') as f:
+        rows = list(csv.DictReader(f))
+    assert [int(r['log_time_ns']) for r in rows] == [START_NS + i * 10**9 for i in range(N)]
+    for row, msg in zip(rows, cabins):
+        assert [float(row[f'section_temperature_c[{k}]']) for k in range(4)] == list(msg.section_temperature_c)
+        assert int(row['occupants[3]']) == msg.occupants[3] and row['door_open[3]'] == str(msg.door_open[3])
+        assert int(row['header.stamp.sec']) == msg.header.stamp.sec
+
+
+def test_csv_export_of_a_missing_topic_writes_nothing(tmp_path: Path) -> None:
+    make_bag(tmp_path / 'bag')
+    with pytest.raises(BagError, match="'/nope' is not in the bag"):
+        export_csv(tmp_path / 'bag', tmp_path / 'csv', ['/plant/cabin', '/nope'])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['bag']
+
+
+@pytest.mark.integration
+def test_echo_from_a_bag_prints_yaml_and_csv(tmp_path: Path) -> None:
+    make_bag(tmp_path / 'bag')
+    run = lambda *a: subprocess.run([sys.executable, '-m', 'ev_climate_bag.echo', '--bag', str(tmp_path / 'bag'), *a],  # noqa: E731
+                                    capture_output=True, text=True, timeout=60)
+    once = run('/plant/cabin', '--once')
+    assert once.returncode == 0 and once.stdout.count('---') == 1
+    assert 'section_temperature_c: [20.0, 21.0, 22.0, 23.5]' in once.stdout
+    rows = run('/plant/cabin', '--csv').stdout.strip().splitlines()
+    assert len(rows) == N + 1 and rows[0].startswith('header.stamp.sec,header.stamp.nanosec,header.frame_id,')
+    missing = run('/plant/nope')
+    assert missing.returncode == 2 and missing.stderr.count('\n') == 1 and '/plant/nope' in missing.stderr

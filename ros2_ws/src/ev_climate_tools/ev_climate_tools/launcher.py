@@ -1,0 +1,253 @@
+"""``scripts/graph``: the launch file a ROS user would write, as one command.
+
+Starts a controller's graph (plant, the controller's layer nodes, optionally a recorder and a
+Foxglove bridge) or the nodes of a graph YAML (``--graph FILE``) as supervised processes on a
+leased DDS domain (printed, localhost-only discovery). The plant waits until every expected
+reader of every topic is matched before step 0 (its ``wait_for_topics``); the launcher waits
+until every node reports ready on /diagnostics and says so. The graph stops — every child,
+in reverse start order, nothing left behind — on Ctrl-C / SIGTERM (exit 130), after
+``--duration`` seconds of wall time or when the plant has finished its scenario (exit 0), and
+when any node dies (exit 1, naming the node and its exit code).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import signal
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+from ev_climate_plant.validation import ConfigError
+
+from .graph import CONTROLLER_LAYERS, NodeSpec, bag_custom_data, controller_nodes, load_run_inputs, plant_node
+from .graph_file import graph_yaml, load_graph_file
+from .supervisor import Child, GraphWatcher
+from .usage import UsageError
+
+PROG = "graph"
+# Share of a real-time step's wall time an MPC solve may take before the fallback answers [-].
+REALTIME_BUDGET_SHARE = 0.5
+
+
+@dataclasses.dataclass(frozen=True)
+class LaunchPlan:
+    """The validated graph to start."""
+
+    specs: list[NodeSpec]
+    finishes: str | None        # the node whose exit with code 0 ends the graph
+    duration_s: float | None    # wall time after which the graph is stopped [s]
+    domain_id: int | None       # the user's choice, else a free one is leased
+    log_dir: Path | None
+    ready_timeout_s: float
+    custom_data: dict[str, str] = dataclasses.field(default_factory=dict)  # for the recorder's bag
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0].split(": ", 1)[1])
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument("--controller", choices=list(CONTROLLER_LAYERS), help="start this controller's graph")
+    source.add_argument("--graph", metavar="FILE", help="start the nodes of a graph YAML (see ev_climate_tools.graph_file)")
+    parser.add_argument("--scenario", metavar="FILE", help="scenario YAML (default: the paper's case study)")
+    parser.add_argument("--vehicle", metavar="FILE", help="vehicle parameter YAML (default: Kona-EV-like)")
+    parser.add_argument("--tuning", metavar="FILE", help="controller tuning YAML")
+    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
+                        help="lockstep: as fast as the controllers answer (default); realtime: wall-clock paced")
+    parser.add_argument("--rate", type=float, metavar="R",
+                        help="realtime: simulated seconds per wall second [-] (default 1)")
+    parser.add_argument("--record", metavar="DIR", help="record every topic into this new bag directory")
+    parser.add_argument("--foxglove", type=int, metavar="PORT", help="serve every topic to Foxglove on ws://localhost:PORT")
+    parser.add_argument("--duration", type=float, metavar="S", help="stop the graph after S seconds of wall time")
+    parser.add_argument("--domain-id", type=int, metavar="N",
+                        help="run on this DDS domain (leased: refused while another run holds it)")
+    parser.add_argument("--log-dir", metavar="DIR", help="each node's output (default: a new temporary directory)")
+    parser.add_argument("--ready-timeout", type=float, default=120.0, metavar="S",
+                        help="fail if not every node is ready after S seconds of wall time (default 120)")
+    parser.add_argument("--print-graph", action="store_true", help="print the graph as a graph YAML and exit")
+    return parser.parse_args(argv)
+
+
+def _controller_graph(args: argparse.Namespace) -> tuple[list[NodeSpec], dict[str, str]]:
+    """The controller's graph (as run-case-study starts it) and the bag's custom_data."""
+    scenario, vehicle, tuning = load_run_inputs(args.scenario, args.vehicle, args.tuning)
+    files = {f: str(Path(getattr(args, f)).resolve()) if getattr(args, f) else "" for f in ("scenario", "vehicle", "tuning")}
+    recorded = args.record is not None
+    controllers = controller_nodes(args.controller, files["scenario"], files["vehicle"], files["tuning"],
+                                   with_recorder=recorded)
+    plant = plant_node(args.controller, files["scenario"], files["vehicle"], with_recorder=recorded)
+    if args.mode == "realtime":
+        rate = args.rate or 1.0
+        plant = dataclasses.replace(plant, parameters={**plant.parameters, "mode": "realtime", "real_time_factor": rate,
+                                                       "services": True})
+        # A late answer would be stale at the next tick: answer from the fallback in time.
+        budget = REALTIME_BUDGET_SHARE * float(scenario.step_s) / rate
+        controllers = [dataclasses.replace(c, parameters={**c.parameters, "solve_budget_s": budget})
+                       for c in controllers]
+    specs = list(controllers)
+    if recorded:
+        specs.insert(0, NodeSpec("recorder", "ev_climate_bag.recorder_node",
+                                 args=("--out", str(Path(args.record).resolve()), "--use-sim-time")))
+    return [*specs, plant], {**bag_custom_data(scenario, vehicle, tuning), "controller": args.controller}
+
+
+def make_launch_plan(args: argparse.Namespace) -> LaunchPlan:
+    """Check every option and file before anything starts; raises UsageError."""
+    if args.rate is not None and not args.rate > 0:
+        raise UsageError(f"--rate: {args.rate} is not valid (expected a positive factor)")
+    if args.rate is not None and args.mode != "realtime":
+        raise UsageError("--rate: only with --mode realtime (lockstep runs as fast as the controllers answer)")
+    if args.duration is not None and not args.duration > 0:
+        raise UsageError(f"--duration: {args.duration} is not valid (expected a positive number of seconds)")
+    if not args.ready_timeout > 0:
+        raise UsageError(f"--ready-timeout: {args.ready_timeout} is not valid (expected a positive number of seconds)")
+    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
+        raise UsageError(f"--domain-id: {args.domain_id} is not valid (expected 0..232)")
+    if args.foxglove is not None and not 1 <= args.foxglove <= 65535:
+        raise UsageError(f"--foxglove: {args.foxglove} is not valid (expected a TCP port 1..65535)")
+    if args.record is not None and Path(args.record).exists():
+        raise UsageError(f"--record: '{args.record}' already exists (expected a new bag directory)")
+    custom: dict[str, str] = {}
+    if args.graph:
+        extra = [f"--{f}" for f in ("scenario", "vehicle", "tuning", "rate", "record") if getattr(args, f) is not None]
+        if extra or args.mode != "lockstep":
+            raise UsageError(f"{(extra or ['--mode'])[0]}: not with --graph (set it in the graph file)")
+        try:
+            graph = load_graph_file(args.graph)
+        except ConfigError as exc:
+            raise UsageError(str(exc)) from None
+        specs, finishes = [n.spec() for n in graph.nodes], graph.finishes
+    else:
+        specs, custom = _controller_graph(args)
+        finishes = "plant"
+    if args.foxglove is not None:
+        specs.insert(0, NodeSpec("foxglove_bridge", "ev_climate_tools.foxglove_bridge",
+                                 args=("--port", str(args.foxglove))))
+    return LaunchPlan(specs, finishes, args.duration, args.domain_id,
+                      Path(args.log_dir) if args.log_dir else None, args.ready_timeout, custom_data=custom)
+
+
+class GraphFailed(Exception):
+    """A node died, or the graph did not become ready: the graph was stopped."""
+
+
+class Graph:
+    """The running graph: children started in order, watched, stopped in reverse order."""
+
+    def __init__(self, plan: LaunchPlan, domain_id: int, log_dir: Path) -> None:
+        self.plan = plan
+        self.domain_id = domain_id
+        self.log_dir = log_dir
+        self.children: list[Child] = []
+        self.watcher: GraphWatcher | None = None
+
+    def start(self) -> None:
+        """Start the watcher, then every node in the plan's order (each is stopped if this is interrupted)."""
+        from ev_climate_ros.isolation import isolated_environ
+
+        env = isolated_environ(self.domain_id)
+        self.watcher = GraphWatcher(self.domain_id)
+        for spec in self.plan.specs:
+            args = spec.command_line()
+            if spec.module == "ev_climate_bag.recorder_node" and self.plan.custom_data:
+                custom = self.log_dir / "custom_data.yaml"
+                custom.write_text(yaml.safe_dump(self.plan.custom_data))
+                args = ["--custom-data-file", str(custom), *args]
+            child = Child(spec, args, env, self.log_dir / f"{spec.name}.log")
+            self.children.append(child)
+            print(f"{PROG}: started {spec.name} (pid {child.pid})", flush=True)
+
+    def supervise(self) -> str:
+        """Run until the end; returns why it ended ('finished' or 'duration'); raises GraphFailed."""
+        started = time.monotonic()
+        names = [c.name for c in self.children]
+        all_ready = False
+        while True:
+            self.watcher.spin(0.05)
+            for child in self.children:
+                code = child.poll()
+                if code is None:
+                    continue
+                if code == 0 and child.name == self.plan.finishes:
+                    return "finished"
+                how = f" (killed by {signal.Signals(-code).name})" if code < 0 else ""
+                tail = child.tail()
+                raise GraphFailed(f"node '{child.name}' exited with code {code}{how}" + (f": {tail}" if tail else ""))
+            elapsed = time.monotonic() - started
+            if not all_ready and all(n in self.watcher.ready for n in names):
+                all_ready = True
+                print(f"{PROG}: all {len(names)} nodes ready after {elapsed:.1f} s: "
+                      + "; ".join(f"{n}: {self.watcher.ready[n]}" for n in names), flush=True)
+            if not all_ready and elapsed > self.plan.ready_timeout_s:
+                missing = [f"{n} ({self.watcher.waiting.get(n, 'no status')})" for n in names if n not in self.watcher.ready]
+                raise GraphFailed(f"not ready after --ready-timeout {self.plan.ready_timeout_s:g} s: " + ", ".join(missing))
+            if self.plan.duration_s is not None and elapsed >= self.plan.duration_s:
+                return "duration"
+
+    def stop(self) -> dict[str, int]:
+        """Stop every child, the last started first (the plant before the recorder); exit codes."""
+        codes = {c.name: c.stop() for c in reversed(self.children)}
+        self.children.clear()
+        if self.watcher is not None:
+            self.watcher.close()
+            self.watcher = None
+        return codes
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def run(plan: LaunchPlan) -> int:
+    """Start, supervise and stop the graph; returns the exit code."""
+    from ev_climate_ros.isolation import lease_domain_id
+
+    try:
+        lease = lease_domain_id(plan.domain_id)
+    except RuntimeError as exc:
+        print(f"{PROG}: {exc}", file=sys.stderr)
+        return 2
+    log_dir = plan.log_dir or Path(tempfile.mkdtemp(prefix="ev_climate_graph-"))
+    log_dir.mkdir(parents=True, exist_ok=True)
+    print(f"{PROG}: DDS domain {lease.domain_id} (leased, localhost-only; join it with ROS_DOMAIN_ID={lease.domain_id}); "
+          f"node logs in {log_dir}", flush=True)
+    signal.signal(signal.SIGTERM, _interrupt)
+    graph = Graph(plan, lease.domain_id, log_dir)
+    try:
+        graph.start()
+        ended = graph.supervise()
+        if ended == "finished":
+            time.sleep(0.5)  # the last step's commands and status reach the recorder
+        codes = graph.stop()
+        failed = {n: c for n, c in codes.items() if c not in (0, -signal.SIGINT)}
+        print(f"{PROG}: stopped ({'scenario done' if ended == 'finished' else 'duration reached'}); exit codes {codes}",
+              flush=True)
+        return 1 if failed else 0
+    except GraphFailed as exc:
+        print(f"{PROG}: graph stopped: {exc}", file=sys.stderr, flush=True)
+        return 1
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted; stopping every node", file=sys.stderr, flush=True)
+        return 130
+    finally:
+        graph.stop()  # no-op after a clean stop
+        lease.release()
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = parse_args(argv)
+        plan = make_launch_plan(args)
+    except UsageError as exc:
+        print(f"{PROG}: {exc}", file=sys.stderr)
+        return 2
+    if args.print_graph:
+        print(graph_yaml(plan.specs, plan.finishes), end="")
+        return 0
+    return run(plan)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,71 @@
+"""A :class:`~ev_climate_tools.trajectory.RunData` built from a pure closed loop instead of a bag.
+
+The case study analyses bags; a sweep runs many closed loops without ROS. Both feed the *same*
+metric code (:mod:`ev_climate_tools.metrics`), and the plant series here are built from the very
+messages the plant node would publish (``ev_climate_ros.conversions.plant_messages`` and
+``energy_message``, recorded by ``run_closed_loop(..., record_plant=True)``): one sample at t = 0
+and one after every step, stamped with simulated time. Door changes are announced as the plant
+node does (open with 0 boarding, close with the boarding count, each at its own time); status
+series hold one sample per answered step, as the controllers publish. ``custom_data`` is what the
+case study's bags carry (``ev_climate_tools.graph.bag_custom_data``), so the range figures use the
+run's own vehicle.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ev_climate_ros.topics import STATE_KINDS
+
+from .graph import bag_custom_data
+from .trajectory import DoorChange, RunData, Series, build_series
+
+#: RunData attribute of each recorded message, in ``record_plant`` order (state kinds, then energy).
+_MESSAGE_ATTRS = (*STATE_KINDS, "energy")
+
+
+def _message_fields(msg: Any) -> dict[str, Any]:
+    """An rclpy message's fields (header excluded), as the bag reader yields them."""
+    return {name: getattr(msg, name) for name in msg.get_fields_and_field_types() if name != "header"}
+
+
+def _stamp_ns(msg: Any) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+def door_changes(scenario: Any) -> list[DoorChange]:
+    """Door changes as the plant node announces them, sorted by stamp [s]."""
+    out = []
+    for ev in scenario.door_events:
+        out.append(DoorChange(float(ev.time_s), int(ev.section), True, 0))
+        out.append(DoorChange(float(ev.time_s + ev.duration_s), int(ev.section), False, int(ev.passengers_boarding)))
+    return sorted(out, key=lambda e: (e.t, e.section, not e.open))
+
+
+def run_data_from_closed_loop(run: dict[str, Any], controller: str, vehicle: Any, scenario: Any,
+                              tuning: dict[str, Any] | None = None) -> RunData:
+    """RunData of one ``run_closed_loop(..., record_plant=True)`` result.
+
+    Raises:
+        ValueError: the closed loop was run without ``record_plant`` (no plant messages).
+    """
+    if "plant_messages" not in run:
+        raise ValueError("the closed loop was run without record_plant=True (no plant messages to analyse)")
+    published = run["plant_messages"]
+    series: dict[str, Series] = {}
+    for k, attr in enumerate(_MESSAGE_ATTRS):
+        msgs = [step[k] for step in published]
+        series[attr] = build_series([_stamp_ns(m) for m in msgs], [_message_fields(m) for m in msgs])
+    t_steps = np.asarray(run["t"], float)
+    status: dict[str, Series] = {}
+    for layer in ("upper", "lower", "rule"):
+        prefix = f"{layer}_"
+        if f"{prefix}solve_count" in run:
+            status[layer] = Series(t_steps, {key[len(prefix):]: np.asarray(v) for key, v in run.items()
+                                             if key.startswith(prefix)})
+    custom = {**bag_custom_data(scenario, vehicle, tuning or {}), "controller": controller}
+    return RunData(name=controller, bag_dir=Path(f"closed_loop/{controller}"), custom_data=custom,
+                   setpoint_c=float(scenario.setpoints.cabin_c), scenario=None, status=status,
+                   door_changes=door_changes(scenario), **series)

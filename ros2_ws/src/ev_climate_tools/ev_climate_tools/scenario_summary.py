@@ -1,0 +1,80 @@
+"""What the runs were: scenario, vehicle and tuning in words, and whether it is the paper's case study.
+
+The report compares with the paper's figures only for the paper's case-study scenario, i.e.
+the packaged default scenario (``ev_climate_plant/config/case_study.yaml``) with every default
+resolved; for any other scenario it compares the controllers with each other.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import yaml
+
+from ev_climate_plant.loading import load_scenario
+from ev_climate_plant.scenario import scenario_to_dict
+
+
+def paper_scenario() -> dict[str, Any]:
+    """The packaged case-study scenario as the runner records it (defaults resolved)."""
+    return scenario_to_dict(load_scenario())
+
+
+def is_paper_scenario(scenario: dict[str, Any] | None) -> bool:
+    """True when ``scenario`` is the packaged paper case study, field for field."""
+    if scenario is None:
+        return False
+    # Through YAML like custom_data, so tuples/lists and ints/floats compare as recorded.
+    return yaml.safe_load(yaml.safe_dump(scenario)) == yaml.safe_load(yaml.safe_dump(paper_scenario()))
+
+
+def _doors(scenario: dict[str, Any]) -> str:
+    events = scenario.get("door_events") or []
+    if not events:
+        return "none"
+    return "; ".join(f"section {e['section']} open {e['duration_s']:g} s from t = {e['time_s']:g} s, "
+                     f"{e.get('passengers_boarding', 0)} boarding" for e in events)
+
+
+def scenario_lines(scenario: dict[str, Any] | None) -> list[str]:
+    """Markdown bullets: ambient, initial state, drive cycle, door events, passengers, set points."""
+    if not scenario:
+        return ["- scenario: not recorded"]
+    init = scenario.get("initial") or {}
+    cycle = scenario.get("drive_cycle") or {}
+    sp = scenario.get("setpoints") or {}
+    cycle_text = (f"{cycle.get('name', '?')} x {cycle.get('repetitions', 1)}"
+                  + (f" (file {cycle['file']})" if cycle.get("file") else "")) if cycle else "n/a"
+    lines = [
+        f"- scenario: `{scenario.get('name', '?')}`, {scenario.get('duration_s', '?')} s, step {scenario.get('step_s', '?')} s",
+        f"- ambient: {scenario.get('ambient_temperature_c', '?')} °C, solar flux {scenario.get('solar_flux_w_m2', '?')} W/m²",
+        f"- initial state: sections {init.get('section_c', '?')} °C, body {init.get('body_c', '?')} °C, "
+        f"coolant {init.get('coolant_c', '?')} °C, battery {init.get('battery_c', '?')} °C, SOC {init.get('soc', '?')}",
+        f"- set points: cabin {sp.get('cabin_c', '?')} °C, battery {sp.get('battery_c', '?')} °C",
+        f"- drive cycle: {cycle_text}",
+        f"- door events: {_doors(scenario)}",
+        f"- occupants at the start (sections 1-4): {scenario.get('occupants', '?')}",
+        f"- blower flow {scenario.get('blower_flow_kg_s', '?')} kg/s, nominal split "
+        f"{scenario.get('nominal_split') or 'not set (derived from the sections, see the scenario docs)'}",
+    ]
+    return lines
+
+
+def inputs_lines(custom_data: dict[str, str]) -> list[str]:
+    """Markdown bullets naming the vehicle and the tuning the runs recorded."""
+    vehicle = yaml.safe_load(custom_data["vehicle_yaml"]) if custom_data.get("vehicle_yaml") else None
+    tuning = yaml.safe_load(custom_data["tuning_yaml"]) if custom_data.get("tuning_yaml") else None
+    if vehicle:
+        cells = f"{vehicle.get('battery_series_cells')}s{vehicle.get('battery_parallel_cells')}p"
+        vtext = (f"curb mass {vehicle.get('vehicle_mass_kg')} kg, battery {cells} x "
+                 f"{vehicle.get('battery_cell_capacity_ah')} Ah, cabin air {vehicle.get('cabin_air_mass_kg')} kg "
+                 f"(all {len(vehicle)} parameters in each bag's custom_data vehicle_yaml)")
+    else:
+        vtext = "not recorded in the bags"
+    if tuning is None:
+        ttext = "not recorded in the bags"
+    elif not tuning:
+        ttext = "the documented defaults (no tuning file)"
+    else:
+        ttext = "overrides " + ", ".join(f"`{k}`" for k in tuning) + " (in each bag's custom_data tuning_yaml)"
+    return [f"- vehicle: {vtext}", f"- tuning: {ttext}"]

@@ -1,0 +1,115 @@
+"""Supervised child processes, one per node: started, watched, stopped, never left behind.
+
+Shared by ``run-case-study`` and ``scripts/graph``. Each child runs one node's ``main()`` in a
+session of its own (Ctrl-C reaches the supervisor only, which stops the children in order) and
+is told by the kernel to end if the supervisor itself dies (``PR_SET_PDEATHSIG``), so even a
+SIGKILL of the supervisor leaves no node running.
+"""
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+from .graph import NodeSpec
+
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def _die_with_parent() -> None:
+    """In the child before exec: SIGTERM when the parent goes away (Linux; ignored elsewhere)."""
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (OSError, AttributeError):
+        pass
+
+
+class Child:
+    """A supervised child process running one node's ``main()``; output goes to ``log_path``."""
+
+    def __init__(self, spec: NodeSpec, args: list[str], env: dict[str, str], log_path: Path) -> None:
+        self.name = spec.name
+        self.log_path = log_path
+        self._log = open(log_path, "w")
+        self.process = subprocess.Popen([sys.executable, "-m", spec.module, *args], env=env,
+                                        stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True,
+                                        preexec_fn=_die_with_parent)
+
+    @property
+    def pid(self) -> int:
+        return self.process.pid
+
+    def poll(self) -> int | None:
+        return self.process.poll()
+
+    def stop(self, timeout_s: float = 10.0) -> int:
+        """SIGINT, then SIGKILL after ``timeout_s``; also ends anything the node started; returns the exit code."""
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGINT)
+            try:
+                self.process.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+        try:  # the node's own children (its session = its process group) go with it
+            os.killpg(self.process.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        self._log.close()
+        return self.process.returncode
+
+    def tail(self, lines: int = 3) -> str:
+        """The last ``lines`` lines of the node's output, joined on one line."""
+        text = self.log_path.read_text(errors="replace").strip().splitlines()
+        return " | ".join(text[-lines:])
+
+
+class GraphWatcher:
+    """Follows a graph on its domain: /clock (simulated time) and every node's readiness."""
+
+    def __init__(self, domain_id: int) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.context import Context
+        from rclpy.node import Node
+        from rclpy.qos import qos_profile_sensor_data
+        from rosgraph_msgs.msg import Clock
+
+        from ev_climate_ros.runtime import subscription_without_qos_events
+        from ev_climate_ros.topics import READY_QOS, TOPICS
+
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = Node("graph_watcher", context=self.context, start_parameter_services=False)
+        self.sim_time_s = 0.0
+        self.ready: dict[str, str] = {}      # node name -> its readiness message, once ready
+        self.waiting: dict[str, str] = {}    # node name -> what it waits for, until ready
+        self.node.create_subscription(Clock, TOPICS["clock"], self._on_clock, qos_profile_sensor_data)
+        subscription_without_qos_events(self.node, DiagnosticArray, TOPICS["diagnostics"], self._on_status, READY_QOS)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def _on_clock(self, msg) -> None:
+        self.sim_time_s = msg.clock.sec + msg.clock.nanosec * 1e-9
+
+    def _on_status(self, msg) -> None:
+        from ev_climate_ros.runtime import READY_KEY
+
+        for status in msg.status:
+            ready = next((kv.value for kv in status.values if kv.key == READY_KEY), None)
+            if ready == "true":
+                self.ready[status.name] = status.message
+                self.waiting.pop(status.name, None)
+            elif ready == "false":
+                self.waiting[status.name] = status.message
+
+    def spin(self, timeout_s: float) -> None:
+        self.executor.spin_once(timeout_sec=timeout_s)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()

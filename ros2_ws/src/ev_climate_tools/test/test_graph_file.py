@@ -1,0 +1,49 @@
+"""Graph YAML files for scripts/graph: what --print-graph writes loads back; bad files are one line, exit 2."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from ev_climate_tools.graph_file import graph_yaml, load_graph_file
+from ev_climate_tools.launcher import main, make_launch_plan, parse_args
+
+
+def test_printed_graph_loads_back_to_the_same_nodes(tmp_path: Path, capsys) -> None:
+    assert main(["--controller", "hierarchical", "--mode", "realtime", "--rate", "20", "--print-graph"]) == 0
+    path = tmp_path / "graph.yaml"
+    path.write_text(capsys.readouterr().out)
+    graph = load_graph_file(str(path))
+    plan = make_launch_plan(parse_args(["--controller", "hierarchical", "--mode", "realtime", "--rate", "20"]))
+    assert [n.spec() for n in graph.nodes] == plan.specs and graph.finishes == "plant"
+    assert graph_yaml(plan.specs, "plant") == path.read_text()
+
+
+@pytest.mark.parametrize("text, names", [
+    ("nodes: [{name: plant, module: ev_climate_plant.plant_node, parameters: {mode: fast}}]",
+     "nodes[0] (plant).parameters: mode"),
+    ("nodes: [{name: plant, module: ev_climate_plant.plant_node, parameters: {real_time_factr: 2.0}}]",
+     "real_time_factr"),
+    ("nodes: [{name: a, module: no_such.module}]", "no_such.module"),
+    ("nodes: [{name: a, module: ev_climate_plant.plant_node}, {name: a, module: ev_climate_plant.plant_node}]",
+     "'a' is used twice"),
+    ("finishes: b\nnodes: [{name: a, module: ev_climate_plant.plant_node}]", "finishes"),
+])
+def test_bad_graph_file_is_one_line_naming_the_field(tmp_path: Path, capsys, text: str, names: str) -> None:
+    path = tmp_path / "graph.yaml"
+    path.write_text(text)
+    assert main(["--graph", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and names in err[0], err
+
+
+@pytest.mark.parametrize("args, names", [
+    (["--controller", "hierarchical", "--rate", "2"], "--rate"),
+    (["--controller", "hierarchical", "--mode", "realtime", "--rate", "0"], "--rate"),
+    (["--controller", "hierarchical", "--domain-id", "300"], "--domain-id"),
+    (["--controller", "hierarchical", "--duration", "-1"], "--duration"),
+])
+def test_bad_options_are_refused_before_anything_starts(capsys, args: list[str], names: str) -> None:
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"graph: {names}")
