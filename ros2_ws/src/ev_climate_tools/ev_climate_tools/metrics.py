@@ -40,6 +40,7 @@ from ev_climate_tools.windows import series_mean, value_at, window_values
 
 CONTROLLERS = tuple(CONTROLLER_LAYERS)  # the registry's names, in its order
 BASELINES = ("single_layer", "rule_based")
+PREVIEW = "hierarchical_preview"
 DEFAULT_WINDOW_S = 300.0
 DEFAULT_BAND_C = 0.5
 SIGNIFICANT_DIGITS = 6
@@ -268,17 +269,18 @@ def reduction_pct(baseline: float | None, ours: float | None) -> tuple[float | N
 
 
 def reductions(controllers: dict[str, dict[str, Any]],
-               metrics: dict[str, str] | None = None) -> dict[str, dict[str, Any]]:
-    """Our reductions per metric (reduction name -> metric key; default the headline three) vs
-    each baseline present (needs a hierarchical run).
+               metrics: dict[str, str] | None = None, ours_name: str = "hierarchical",
+               baselines: tuple[str, ...] = BASELINES) -> dict[str, dict[str, Any]]:
+    """Reductions of ``ours_name`` per metric (reduction name -> metric key; default the headline
+    three) vs each of ``baselines`` present (needs an ``ours_name`` run).
 
     A null value comes with a ``vs_<baseline>_reason`` key that says why.
     """
     out: dict[str, dict[str, Any]] = {}
-    ours = controllers.get("hierarchical")
+    ours = controllers.get(ours_name)
     for name, key in (metrics or REDUCED_METRICS).items():
         row: dict[str, Any] = {}
-        for base in BASELINES:
+        for base in baselines:
             if ours is None or base not in controllers:
                 continue
             value, reason = reduction_pct(controllers[base][key], ours[key])
@@ -310,6 +312,7 @@ def definitions(window_s: float, band_c: float) -> dict[str, str]:
         "layer_solves": "<layer>_solve_count = last solve_count; <layer>_median_solve_time_s = median solve_time_s over steps where solve_count increased [s]",
         "reductions_pct": f"100 (baseline - hierarchical) / baseline [%], first door event; null (with a reason) when a value is missing or the baseline is below {SIGNIFICANT_BASELINE_K:g} K ('{NOT_SIGNIFICANT}')",
         "secondary_reductions_pct": "the same for the secondary readings (labelled secondary; never compared with the paper)",
+        "preview_reductions_pct": "100 (baseline - hierarchical_preview) / baseline [%] vs single_layer, rule_based and hierarchical, first door event; null with a reason as above",
         "hvac_energy_before_first_door_kwh": "HVAC electric energy from the start to the first opening [kWh]",
         "rounding": f"floats rounded to {SIGNIFICANT_DIGITS} significant digits; keys sorted",
         **secondary_definitions(window_s, band_c),
@@ -373,6 +376,9 @@ def build_metrics(
             "door_events": door_events,
             "reductions_pct": reductions(controllers),
             "secondary_reductions_pct": reductions(controllers, {k: k for k in SECONDARY_REDUCED}),
+            # The preview controller (issue 13) against the paper's baselines and against hierarchical.
+            "preview_reductions_pct": reductions(controllers, ours_name=PREVIEW,
+                                                 baselines=(*BASELINES, "hierarchical")),
             "paper_pct": PAPER_PCT,
             "compare_with_paper": paper_scenario,
         }

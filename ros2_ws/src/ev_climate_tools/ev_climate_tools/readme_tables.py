@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from ev_climate_tools.metrics import BASELINES, CONTROLLERS, NOT_SIGNIFICANT, REDUCED_METRICS, SIGNIFICANT_BASELINE_K
+from ev_climate_tools.metrics import (BASELINES, CONTROLLERS, NOT_SIGNIFICANT, PREVIEW, REDUCED_METRICS,
+                                     SIGNIFICANT_BASELINE_K)
 from ev_climate_tools.secondary_metrics import NEVER
 
 #: Per-controller rows: metric key -> label; ``{window}`` / ``{band}`` are filled in.
@@ -53,10 +54,11 @@ def _row(cells: list[str]) -> str:
     return "| " + " | ".join(cells) + " |"
 
 
-def _reduction_cell(metrics: dict[str, Any], red: str, base: str) -> str:
-    """'ours % / paper %'; an undefined reduction names the baseline value that caused it."""
-    ours = metrics["reductions_pct"][red].get(f"vs_{base}")
-    paper = metrics["paper_pct"][red][f"vs_{base}"]
+def _reduction_cell(metrics: dict[str, Any], red: str, base: str, key: str = "reductions_pct") -> str:
+    """'ours % / paper %' (the paper's figure only where it has one); an undefined reduction
+    names the baseline value that caused it. ``key``: which reductions of metrics.json."""
+    ours = metrics[key][red].get(f"vs_{base}")
+    paper = metrics["paper_pct"][red].get(f"vs_{base}")
     if ours is None:
         baseline = metrics["controllers"][base].get(REDUCED_METRICS[red])
         if baseline is None:
@@ -67,7 +69,7 @@ def _reduction_cell(metrics: dict[str, Any], red: str, base: str) -> str:
             ours_text = f"n/a (baseline {baseline:.3g} K)"
     else:
         ours_text = f"{ours:.1f} %"
-    return f"{ours_text} / {paper:g} %"
+    return ours_text if paper is None else f"{ours_text} / {paper:g} %"
 
 
 def readme_tables(metrics: dict[str, Any], window_s: float, band_c: float) -> str:
@@ -88,5 +90,13 @@ def readme_tables(metrics: dict[str, Any], window_s: float, band_c: float) -> st
         lines += ["", _row(["hierarchical's reduction", *[f"vs {b}: ours / paper" for b in bases]]),
                   "|" + "---|" * (len(bases) + 1)]
         lines += [_row([REDUCTION_LABELS[red], *[_reduction_cell(metrics, red, b) for b in bases]])
+                  for red in REDUCED_METRICS]
+    preview_bases = [*bases, *(["hierarchical"] if "hierarchical" in ctrl else [])]
+    if PREVIEW in ctrl and "preview_reductions_pct" in metrics:
+        lines += ["", _row([f"{PREVIEW}'s reduction", *[f"vs {b}: ours" + (" / paper" if b in bases else "")
+                                                       for b in preview_bases]]),
+                  "|" + "---|" * (len(preview_bases) + 1)]
+        lines += [_row([REDUCTION_LABELS[red], *[_reduction_cell(metrics, red, b, "preview_reductions_pct")
+                                                 for b in preview_bases]])
                   for red in REDUCED_METRICS]
     return "\n".join(lines) + "\n"

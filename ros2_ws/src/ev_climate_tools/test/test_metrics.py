@@ -231,7 +231,7 @@ def test_build_metrics_layout_and_values(single_event_run: RunData) -> None:
     runs = _three_runs(single_event_run)
     m = build_metrics(runs, {"name": "demo"}, {n: n for n in runs})
     assert set(m) == {"scenario", "definitions", "controllers", "door_events", "reductions_pct", "paper_pct",
-                      "secondary_reductions_pct", "compare_with_paper"}
+                      "secondary_reductions_pct", "preview_reductions_pct", "compare_with_paper"}
     assert m["compare_with_paper"] is False  # only the caller knows the scenario is the paper's
     assert m["paper_pct"] == PAPER_PCT
     assert list(m["controllers"]) == ["hierarchical", "single_layer", "rule_based"]
@@ -280,3 +280,17 @@ def test_door_event_metrics_without_setpoint(single_event_run: RunData) -> None:
     m = door_event_metrics(single_event_run, w, horizon_end=1000.0)
     assert m["door_section_drop_c"] == pytest.approx(3.0)
     assert m["mean_cabin_overshoot_c"] is None and m["recovery_time_s"] is None
+
+
+def test_preview_reductions_are_against_the_baselines_and_hierarchical() -> None:
+    from ev_climate_tools.metrics import BASELINES, PREVIEW, REDUCED_METRICS, reductions
+
+    ctrl = {"hierarchical": {k: 2.0 for k in REDUCED_METRICS.values()},
+            "single_layer": {k: 4.0 for k in REDUCED_METRICS.values()},
+            "rule_based": {k: 0.001 for k in REDUCED_METRICS.values()},
+            PREVIEW: {k: 1.0 for k in REDUCED_METRICS.values()}}
+    row = reductions(ctrl, ours_name=PREVIEW, baselines=(*BASELINES, "hierarchical"))["door_section_drop"]
+    assert row["vs_single_layer"] == 75.0 and row["vs_hierarchical"] == 50.0
+    assert row["vs_rule_based"] is None and "not significant" in row["vs_rule_based_reason"]
+    assert reductions({k: v for k, v in ctrl.items() if k != PREVIEW}, ours_name=PREVIEW)[
+        "door_section_drop"] == {}  # no preview run: nothing claimed
