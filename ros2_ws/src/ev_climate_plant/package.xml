@@ -11,6 +11,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <exec_depend>ev_climate_msgs</exec_depend>
   <!-- plant_node.py also imports ev_climate_ros (topics, conversions, runtime). It is not listed:
        ev_climate_ros depends on this package's pure core (layouts, Observation, validation) and
