@@ -59,11 +59,12 @@ def secondary_readings(run: RunData, t_o: float, t_c: float, r_end: float, door_
         return out
     door = window_values(t, temps[:, door_section - 1], t_o, r_end)
     out["door_section_below_setpoint_c"] = max(0.0, run.setpoint_c - float(door.min()))
-    reference = max(run.setpoint_c, float(value_at(t, run.mean_cabin, t_o)))
+    cabin_at_open = float(value_at(t, run.mean_cabin, t_o))
+    reference = max(run.setpoint_c, cabin_at_open)
     after = window_values(t, run.mean_cabin, t_c, horizon_end)
     out["overshoot_above_start_c"] = max(0.0, float(after.max()) - reference)
     out["overshoot_reference_c"] = reference
-    out["cabin_offset_at_open_c"] = float(value_at(t, run.mean_cabin, t_o)) - run.setpoint_c
+    out["cabin_offset_at_open_c"] = cabin_at_open - run.setpoint_c
     return out
 
 
