@@ -20,7 +20,7 @@ from ev_climate_plant.observation import Observation
 from ev_climate_ros.status import LayerStatus
 
 from .lower_layer import Activation, FixedSplit, LowerLayer
-from .lower_ocp import LowerParams
+from .lower_ocp import LOWER_SOLVER, LowerParams
 from .ocp.spec import SolverOptions
 from .parameters import Parameters
 from .preview import PreviewLower, PreviewParams, PreviewUpper
@@ -75,7 +75,6 @@ def make_layer(name: str, layer: str, vehicle: Any, scenario: Any, **overrides: 
     if unknown:
         raise ValueError(f"unknown overrides {sorted(unknown)}")
     rule = _params(RuleParams, overrides.get("rule"))
-    solver = _params(SolverOptions, overrides.get("solver"))
     if layer == "rule":
         return RuleBased(vehicle, scenario, rule)
     preview = ({"preview": _params(PreviewParams, overrides.get("preview"))}
@@ -88,9 +87,10 @@ def make_layer(name: str, layer: str, vehicle: Any, scenario: Any, **overrides: 
             controller=name, **preview)
     if name == "single_layer":
         return FixedSplit(vehicle, scenario, name)
+    lower_solver = _params(_params(LOWER_SOLVER, overrides.get("solver")),
+                           overrides.get("lower_solver"))
     return (PreviewLower if preview else LowerLayer)(
-        vehicle, scenario, _params(LowerParams, overrides.get("lower")),
-        _params(solver, overrides.get("lower_solver")),
+        vehicle, scenario, _params(LowerParams, overrides.get("lower")), lower_solver,
         _params(Activation, overrides.get("activation")), controller=name, **preview)
 
 

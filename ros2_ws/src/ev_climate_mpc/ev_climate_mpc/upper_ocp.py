@@ -41,7 +41,7 @@ SOFT_STATES = ("t_cab", "t_bat")
 #: The layer's solver defaults, measured on 20 recorded upper QPs (HPIPM called directly,
 #: generic BLASFEO of the casadi wheel, partial condensing): interior-point iterations /
 #: largest error of the first control against the tight solution / closed-loop cost of the
-#: bench against plain IPOPT: ``balance`` 1e-4 (the lower layer's setting) 9.4 / 9e-4 /
+#: bench against plain IPOPT: ``balance`` 1e-4 (the lower layer's previous setting) 9.4 / 9e-4 /
 #: -0.08 %, ``robust`` 1e-5 10.6 / 7e-5 / -0.08 %, ``robust`` 1e-6 11.5 / 4e-6 / +0.32 % (the
 #: exact real-time iteration, tight QPs on either interface: +0.31 %; the closed-loop cost
 #: moves by a few tenths of a percent with the QP's inexactness). ``robust`` 1e-5: accurate

@@ -46,9 +46,10 @@ class SolverOptions:
             [decision-vector units: K, kg/s].
         hpipm_mode: HPIPM's interior-point preset (``speed_abs``, ``speed``, ``balance``,
             ``robust``); ``speed`` produced NaN steps on some lower-layer QPs (a fifth of
-            them on the direct path): never on the lower layer; ``balance`` (the default,
-            the lower layer's) none over the test scenarios. The upper layer's measured
-            setting is ``ev_climate_mpc.upper_ocp.UPPER_SOLVER`` (robust, 1e-5).
+            them on the direct path): never on the lower layer; ``balance`` (the default)
+            none over the test scenarios. Each layer's measured setting is
+            ``ev_climate_mpc.upper_ocp.UPPER_SOLVER`` / ``ev_climate_mpc.lower_ocp.LOWER_SOLVER``
+            (both robust, 1e-5).
         qp_tol: HPIPM's exit tolerance on every residual (stationarity, equality,
             inequality, complementarity) [-]; None keeps the mode's preset (1e-8 in
             ``balance``). 1e-4 took 6-8 instead of 8-12 interior-point iterations on the
