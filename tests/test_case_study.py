@@ -45,11 +45,13 @@ def _run(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
 
 @pytest.fixture(scope="module")
 def study(tmp_path_factory) -> Path:
-    """One multi-process case study on a short door scenario, shared by the tests below."""
+    """One multi-process case study on a short door scenario (runs side by side: ``--jobs 2``), shared
+    by the tests below."""
     root = tmp_path_factory.mktemp("case_study")
     scenario = write_scenario(root / "short.yaml", duration_s=DURATION_S, door_at_s=DOOR_AT_S, door_duration_s=DOOR_S)
     out = root / "out"
-    result = _run("-m", "ev_climate_tools.case_study", "--scenario", str(scenario), "--out", str(out), *WINDOW)
+    result = _run("-m", "ev_climate_tools.case_study", "--scenario", str(scenario), "--out", str(out), "--jobs", "2",
+                  *WINDOW)
     assert result.returncode == 0, result.stderr[-3000:]
     return out
 
@@ -137,6 +139,7 @@ def test_report_rebuilds_identical_metrics_from_the_bags(study: Path, tmp_path: 
     (["--timeout", "-1"], "--timeout"),
     (["--tuning", "/nonexistent/tuning.yaml"], "tuning.yaml"),
     (["--window", "1000"], "--window"),  # the default scenario ends 319 s after the door closes
+    (["--jobs", "0"], "--jobs"),
 ])
 def test_bad_options_give_one_line_and_exit_2(tmp_path: Path, args: list[str], names: str) -> None:
     out = tmp_path / "out"
@@ -213,7 +216,8 @@ def test_replayed_plant_topics_drive_a_fresh_controller_to_the_recorded_commands
 
 
 def test_in_process_graph_gives_the_same_results_as_processes(study: Path, tmp_path: Path) -> None:
-    """Lockstep makes the graph deterministic: one executor or one process per node, same bags."""
+    """Lockstep makes the graph deterministic: one executor with the runs one after another, or
+    one process per node with the runs side by side (the fixture's default ``--jobs``), same results."""
     out = tmp_path / "in_process"
     result = _run("-m", "ev_climate_tools.case_study", "--scenario", str(study.parent / "short.yaml"),
                   "--out", str(out), "--in-process", *WINDOW)

@@ -50,6 +50,8 @@ from .plausibility import implausible
 from .registry import CONTROLLER_LAYERS, LAYERS, make_layer
 from .tuning import load_tuning
 
+#: Stamps this close to the scenario's end count as its final state [ns].
+_STAMP_TOL_NS = 1000
 # Which commands each layer answers with.
 LAYER_OUTPUTS = {"upper": ("coolant",), "lower": ("airflow",), "rule": ("coolant", "airflow")}
 
@@ -74,6 +76,9 @@ class ControllerParameters(BaseModel):
         "listen to the plant once each command publisher has this many readers [-]", 1, ge=0)
     status_subscribers: int = documented("... and the status publisher this many (a recorder: 1) [-]", 0, ge=0)
     startup_timeout_s: float = documented("... or after this much wall time [s]", 60.0, ge=0)
+    exit_when_done: bool = documented(
+        "end the process once the scenario's final state is answered and the answer acknowledged "
+        "(lockstep runs)", False)
 
 
 class ControllerNode(Node):
@@ -87,6 +92,9 @@ class ControllerNode(Node):
         self.scenario = load_scenario(params.scenario_file or None)
         self._tuning = load_tuning(params.tuning_file)
         self._budget_s = params.solve_budget_s
+        self.exit_when_done = params.exit_when_done
+        #: Whether the scenario's final state has been answered.
+        self.finished = False
         self._build_layer()
         # The plant's set point (transient local: the one in force reaches a late joiner too).
         subscription_without_qos_events(self, CabinSetpoint, TOPICS["setpoint"], self._on_setpoint, EVENT_QOS)
@@ -212,6 +220,8 @@ class ControllerNode(Node):
             status, rejected_inputs=status.rejected_inputs + self.rejected_inputs)))
         msg.header.stamp = stamp
         self.pub_status.publish(msg)
+        if stamp_ns(stamp) >= round(self.scenario.duration * 1e9) - _STAMP_TOL_NS:
+            self.finished = True
 
     def destroy_node(self) -> None:
         """Stop the solver worker (a running solve is left to finish on its own), then the node."""
@@ -222,7 +232,8 @@ class ControllerNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point: ``controller_node --ros-args -p controller:=hierarchical -p layer:=upper``."""
-    return run_node("controller_node", ControllerNode, args, parameters=ControllerParameters)
+    return run_node("controller_node", ControllerNode, args, done=lambda n: n.finished and n.exit_when_done,
+                    parameters=ControllerParameters)
 
 
 if __name__ == "__main__":

@@ -256,10 +256,11 @@ class PlantNode(Node):
 
     # ------------------------------------------------------------------ timers
     def _readers(self, topic: str) -> int:
-        """Readers of ``topic``: matched to our own publisher where we publish it (the writer's
-        view is what delivery needs), else the graph's subscription count."""
-        own = next((pub for pub in self.pub.values() if pub.topic_name == topic), None)
-        return own.get_subscription_count() if own is not None else self.count_subscribers(topic)
+        """Readers of ``topic``: matched to our own publishers where we publish it (the writer's
+        view is what delivery needs; on /diagnostics the most matched of the volatile status and
+        the latched readiness writer), else the graph's subscription count."""
+        own = [pub.get_subscription_count() for pub in self.publishers if pub.topic_name == topic]
+        return max(own) if own else self.count_subscribers(topic)
 
     def _start_if_ready(self) -> bool:
         if not self.started and self._readiness.is_open():
@@ -283,8 +284,8 @@ class PlantNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point: ``plant_node --ros-args -p scenario_file:=FILE ...``."""
-    # The linger lets reliable deliveries of the last step complete before the process ends.
-    return run_node("plant_node", PlantNode, args, done=lambda n: n.finished and n.exit_when_done, linger_s=0.5,
+    # run_node waits for the readers' acknowledgements of the last step before the process ends.
+    return run_node("plant_node", PlantNode, args, done=lambda n: n.finished and n.exit_when_done,
                     parameters=PlantParameters)
 
 

@@ -28,7 +28,9 @@ parameter services back on (list/get/set/describe; a set is refused: values are 
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from typing import Any, TypeVar
@@ -43,6 +45,7 @@ from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallba
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
 from rclpy.subscription import Subscription
@@ -98,6 +101,8 @@ def _own_args(prog: str, args: list[str] | None) -> tuple[list[str], set[str]]:
 
 #: Longest wall time a finished node waits for its readers to acknowledge its last messages [s].
 DELIVERY_TIMEOUT_S = 30.0
+#: The same wait for a node stopped by a signal [s] (a reader that died never acknowledges).
+STOP_DELIVERY_TIMEOUT_S = 5.0
 
 
 def wait_for_deliveries(node: Node, timeout_s: float = DELIVERY_TIMEOUT_S) -> bool:
@@ -118,9 +123,15 @@ def wait_for_deliveries(node: Node, timeout_s: float = DELIVERY_TIMEOUT_S) -> bo
 
 
 def run_node(prog: str, make_node: Callable[..., Node], args: list[str] | None = None,
-             done: Callable[[Node], bool] | None = None, linger_s: float = 0.0,
+             done: Callable[[Node], bool] | None = None,
              parameters: type[BaseModel] | None = None) -> int:
-    """Spin the node built by ``make_node`` until shutdown, or until ``done(node)``.
+    """Spin the node built by ``make_node`` until SIGINT / SIGTERM, or until ``done(node)``.
+
+    However it ends, the node first waits until every reader matched to its reliable
+    publishers has acknowledged what it published (:func:`wait_for_deliveries`): the last
+    messages of a node that finishes (the plant) or is stopped (a controller answering the
+    final state) reach the recorder instead of dying with the process. rclpy's own signal
+    handlers would shut the context down first, so the process installs its own.
 
     Args:
         prog: program name for error messages.
@@ -128,7 +139,6 @@ def run_node(prog: str, make_node: Callable[..., Node], args: list[str] | None =
             ``start_parameter_services=True`` when the command line asks for them.
         args: command-line arguments without the program name (``None``: ``sys.argv[1:]``).
         done: optional end condition, checked between callbacks.
-        linger_s: wall time to keep spinning after ``done`` so reliable deliveries complete [s].
         parameters: the node's parameter model, printed by ``--help``.
     Returns:
         The process exit code: 0, or 2 for a configuration error or an unknown option.
@@ -141,7 +151,10 @@ def run_node(prog: str, make_node: Callable[..., Node], args: list[str] | None =
     if flags & {"-h", "--help"}:
         print(parameter_help(prog, parameters) if parameters is not None else f"usage: {prog} [--ros-args ...]")
         return 0
-    rclpy.init(args=full)
+    stop = threading.Event()
+    rclpy.init(args=full, signal_handler_options=SignalHandlerOptions.NO)
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
     try:
         node = make_node(start_parameter_services=True) if PARAMETER_SERVICES_FLAG in flags else make_node()
     except ConfigError as exc:
@@ -154,14 +167,11 @@ def run_node(prog: str, make_node: Callable[..., Node], args: list[str] | None =
     executor = make_executor()
     executor.add_node(node)
     try:
-        while rclpy.ok() and not (done is not None and done(node)):
+        while rclpy.ok() and not stop.is_set() and not (done is not None and done(node)):
             executor.spin_once(timeout_sec=0.1)
-        if done is not None:
-            wait_for_deliveries(node)
-        linger_end = time.monotonic() + linger_s
-        while rclpy.ok() and time.monotonic() < linger_end:
-            executor.spin_once(timeout_sec=0.05)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        if rclpy.ok():  # a stopped node is waited for less long: its supervisor kills at 10 s
+            wait_for_deliveries(node, STOP_DELIVERY_TIMEOUT_S if stop.is_set() else DELIVERY_TIMEOUT_S)
+    except ExternalShutdownException:
         pass
     finally:
         node.destroy_node()

@@ -1,10 +1,13 @@
 """The paper's case study as one command: every controller on one scenario, recorded, analysed.
 
-``run-case-study [--scenario FILE] [--vehicle FILE] [--out DIR] [--controllers a,b,c] [--window S] [--in-process]``
+``run-case-study [--scenario FILE] [--vehicle FILE] [--out DIR] [--controllers a,b,c] [--window S] [--jobs N]
+[--in-process]``
 
 Each controller run is a real ROS 2 graph on a DDS domain of its own (localhost-only): by default
 one child process per node (plant, controller layers, recorder), supervised — if one dies, the
 run stops, names it, and reports nothing —; ``--in-process`` puts the same nodes on one executor.
+Multi-process runs go ``--jobs`` at a time (default: one per CPU), each on its own domain: the
+lockstep makes every run's result independent of what runs beside it (a test compares them).
 Results are written to a staging directory and moved into ``--out`` only when complete; on
 Ctrl-C the bags of what ran are kept (closed, readable), without metrics.
 """
@@ -15,7 +18,9 @@ import os
 import shutil
 import signal
 import sys
+import threading
 import time
+from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,7 +31,7 @@ from ev_climate_plant.scenario import scenario_to_dict
 
 from .graph import CONTROLLER_LAYERS, NodeSpec, bag_custom_data, controller_nodes, load_run_inputs, plant_node
 from .metrics import DEFAULT_WINDOW_S
-from .supervisor import Child
+from .supervisor import FINAL_ANSWER_TIMEOUT_S, Child
 from .supervisor import GraphWatcher as ClockWatcher
 from .usage import UsageError
 
@@ -52,6 +57,7 @@ class RunPlan:
     custom_data: dict[str, str]
     scenario_dict: dict
     window_s: float = DEFAULT_WINDOW_S  # recovery window W of the metrics [s]
+    jobs: int = 1                       # multi-process runs at a time [-]
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -62,7 +68,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--out", metavar="DIR", default=DEFAULT_OUT, help=f"results directory (default {DEFAULT_OUT})")
     parser.add_argument("--controllers", default=",".join(CONTROLLER_LAYERS),
                         help="comma-separated subset of " + ",".join(CONTROLLER_LAYERS))
-    parser.add_argument("--in-process", action="store_true", help="all nodes on one executor in this process")
+    parser.add_argument("--in-process", action="store_true",
+                        help="all nodes on one executor in this process (runs one after another)")
+    parser.add_argument("--jobs", type=int, default=None, metavar="N",
+                        help="multi-process controller runs at a time (default: one per CPU, at most one per controller)")
     parser.add_argument("--timeout", type=float, default=1800.0, metavar="S",
                         help="wall-clock limit per controller run [s] (default 1800)")
     parser.add_argument("--window", type=float, default=DEFAULT_WINDOW_S, metavar="S",
@@ -91,6 +100,9 @@ def make_plan(args: argparse.Namespace) -> RunPlan:
             raise UsageError(f"--window: the recovery window of the door event at {event.time_s:g} s ends at "
                              f"{t_close + args.window:g} s, after the scenario's {scenario.duration:g} s "
                              f"(expected --window <= {scenario.duration - t_close:g} s or a longer duration_s)")
+    if args.jobs is not None and args.jobs < 1:
+        raise UsageError(f"--jobs: {args.jobs} is not valid (expected a whole number >= 1)")
+    jobs = 1 if args.in_process else min(len(controllers), args.jobs or os.cpu_count() or 1)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out: '{out}' exists and is not a directory (expected a directory to write results to)")
@@ -101,7 +113,7 @@ def make_plan(args: argparse.Namespace) -> RunPlan:
                    tuning_file=str(Path(args.tuning).resolve()) if args.tuning else "",
                    controllers=controllers, out=out, in_process=args.in_process, timeout_s=args.timeout,
                    duration_s=scenario.duration, custom_data=custom_data, scenario_dict=scenario_dict,
-                   window_s=args.window)
+                   window_s=args.window, jobs=jobs)
 
 
 # ---------------------------------------------------------------------------- multi-process
@@ -122,14 +134,20 @@ def run_multi_process(plan: RunPlan, controller: str, stage: Path, progress) -> 
     recorder = Child(NodeSpec("recorder", "ev_climate_bag.recorder_node"),
                      _recorder_args(stage / controller, custom), env, logs / "recorder.log")
     controllers = [Child(spec, spec.ros_args(), env, logs / f"{spec.name}.log")
-                   for spec in controller_nodes(controller, plan.scenario_file, plan.vehicle_file, plan.tuning_file)]
-    plant_spec = plant_node(controller, plan.scenario_file, plan.vehicle_file, with_recorder=True)
+                   for spec in controller_nodes(controller, plan.scenario_file, plan.vehicle_file, plan.tuning_file,
+                                                exit_when_done=True)]
+    plant_spec = plant_node(controller, plan.scenario_file, plan.vehicle_file, with_recorder=True, watched=True)
     plant = Child(plant_spec, plant_spec.ros_args(), env, logs / "plant.log")
     children = [plant, *controllers, recorder]
     watcher = ClockWatcher(lease.domain_id)
     try:
-        _supervise(plan, plant, children, watcher, progress)
-        time.sleep(0.5)  # the last step's commands and status reach the recorder
+        _supervise(plan, plant, children, watcher, progress, finishers=controllers)
+        # The controllers end on their own once they answered the final state and the recorder
+        # acknowledged the answers (exit_when_done); only then is the recorder stopped.
+        for child in controllers:
+            code = child.wait(FINAL_ANSWER_TIMEOUT_S)
+            if code not in (0, None):
+                raise RunFailed(f"node '{child.name}' exited with code {code} at the end of the run: {child.tail()}")
         if recorder.stop() != 0:
             raise RunFailed(f"{controller}: the recorder failed while closing the bag: {recorder.tail()}")
     finally:
@@ -139,14 +157,27 @@ def run_multi_process(plan: RunPlan, controller: str, stage: Path, progress) -> 
         lease.release()
 
 
-def _supervise(plan: RunPlan, plant: Child, children: list[Child], watcher: ClockWatcher, progress) -> None:
+#: Set to stop every run under way (Ctrl-C, or another run failed): each stops its nodes in order.
+_CANCEL = threading.Event()
+
+
+def _supervise(plan: RunPlan, plant: Child, children: list[Child], watcher: ClockWatcher, progress,
+               finishers: list[Child]) -> None:
+    """Until the plant ends (0) or a node dies; ``finishers`` may end with 0 once the plant has
+    published its final state (they answered it)."""
     deadline = time.monotonic() + plan.timeout_s
+    watched = list(children)
     while True:
+        if _CANCEL.is_set():
+            raise KeyboardInterrupt
         watcher.spin(0.05)
         progress(watcher.sim_time_s)
-        for child in children:
+        for child in list(watched):
             code = child.poll()
             if code is None:
+                continue
+            if code == 0 and child in finishers:
+                watched.remove(child)
                 continue
             if child is plant and code == 0:
                 progress(plan.duration_s)
@@ -253,13 +284,20 @@ def run_study(plan: RunPlan) -> dict:
     stage.mkdir()
     runner = run_in_process if plan.in_process else run_multi_process
     completed: list[str] = []
+
+    def run_one(controller: str, position: int) -> None:
+        with tqdm(total=round(plan.duration_s), desc=f"{controller:>13}", unit="sim s", position=position,
+                  file=sys.stderr, dynamic_ncols=True, leave=True, mininterval=0.5) as bar:
+            progress = lambda t: bar.update(max(0, round(t) - bar.n))  # noqa: E731
+            runner(plan, controller, stage, progress)
+        completed.append(controller)
+
     try:
-        for controller in plan.controllers:
-            with tqdm(total=round(plan.duration_s), desc=f"{controller:>13}", unit="sim s",
-                      file=sys.stderr, dynamic_ncols=True, leave=True, mininterval=0.5) as bar:
-                progress = lambda t: bar.update(max(0, round(t) - bar.n))  # noqa: E731
-                runner(plan, controller, stage, progress)
-            completed.append(controller)
+        if plan.jobs == 1:
+            for controller in plan.controllers:
+                run_one(controller, 0)
+        else:
+            _run_side_by_side(plan, run_one)
         metrics = _analyse(plan, stage)
     except KeyboardInterrupt:
         _keep_bags_after_interrupt(stage, plan, completed)
@@ -269,6 +307,34 @@ def run_study(plan: RunPlan) -> dict:
         raise
     _publish(stage, plan.out)
     return metrics
+
+
+def _run_side_by_side(plan: RunPlan, run_one) -> None:
+    """``run_one(controller, position)`` for every controller, ``plan.jobs`` at a time.
+
+    The first failure or a Ctrl-C stops the runs under way (each closes its bag) before it is
+    raised here; nothing is left running.
+    """
+    _CANCEL.clear()
+    try:
+        with ThreadPoolExecutor(plan.jobs, thread_name_prefix="run") as pool:
+            futures = [pool.submit(run_one, c, i) for i, c in enumerate(plan.controllers)]
+            try:
+                while True:  # short waits: the main thread must stay free to take Ctrl-C
+                    done, pending = wait(futures, timeout=0.2, return_when=FIRST_EXCEPTION)
+                    if not pending or any(f.exception() is not None for f in done):
+                        break
+            except KeyboardInterrupt:
+                _CANCEL.set()
+                wait(futures)
+                raise
+            _CANCEL.set()  # a failure stops the others; a no-op when all are done
+            wait(futures)
+    finally:
+        _CANCEL.clear()
+    errors = [f.exception() for f in futures if f.exception() is not None]
+    if errors:  # the failure itself, not the interruptions it caused
+        raise next((e for e in errors if not isinstance(e, KeyboardInterrupt)), errors[0])
 
 
 def _summary(metrics: dict) -> str:

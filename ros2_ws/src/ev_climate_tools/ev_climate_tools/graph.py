@@ -48,18 +48,23 @@ class NodeSpec:
 
 
 def controller_nodes(controller: str, scenario_file: str, vehicle_file: str, tuning_file: str = "",
-                     with_recorder: bool = True) -> list[NodeSpec]:
-    """The controller layers of ``controller`` as node specs."""
+                     with_recorder: bool = True, exit_when_done: bool = False) -> list[NodeSpec]:
+    """The controller layers of ``controller`` as node specs (``exit_when_done``: each ends
+    once it answered the scenario's final state, as a lockstep case-study run wants)."""
     recorder = 1 if with_recorder else 0
     return [NodeSpec(f"{controller}_{layer}", "ev_climate_mpc.controller_node",
                      {"controller": controller, "layer": layer, "scenario_file": scenario_file,
                       "vehicle_file": vehicle_file, "tuning_file": tuning_file, "use_sim_time": True,
-                      "command_subscribers": 1 + recorder, "status_subscribers": recorder})
+                      "command_subscribers": 1 + recorder, "status_subscribers": recorder,
+                      "exit_when_done": exit_when_done})
             for layer in CONTROLLER_LAYERS[controller]]
 
 
-def plant_node(controller: str, scenario_file: str, vehicle_file: str, with_recorder: bool) -> NodeSpec:
-    """The plant, told to wait until every controller layer (and the recorder) listens."""
+def plant_node(controller: str, scenario_file: str, vehicle_file: str, with_recorder: bool,
+               watched: bool = False) -> NodeSpec:
+    """The plant, told to wait until every controller layer (and the recorder) listens, and, when
+    ``watched``, a supervisor's :class:`~ev_climate_tools.supervisor.GraphWatcher` too: a short
+    run would otherwise end before the watcher has matched the plant and seen it ready."""
     recorder = 1 if with_recorder else 0
     listeners = len(CONTROLLER_LAYERS[controller]) + recorder
     wait_topics = [f"{topic}:{listeners}" for topic in STATE_TOPICS]
@@ -67,6 +72,8 @@ def plant_node(controller: str, scenario_file: str, vehicle_file: str, with_reco
     if with_recorder:
         wait_topics.append(f"{TOPICS['status']}:1")
         wait_topics.append(f"{TOPICS['energy']}:1")  # only the recorder reads the power split
+    if watched:  # the watcher reads the readiness statuses, as does a recorder
+        wait_topics.append(f"{TOPICS['diagnostics']}:{1 + recorder}")
     return NodeSpec("plant", "ev_climate_plant.plant_node", {
         "scenario_file": scenario_file, "vehicle_file": vehicle_file,
         "wait_for_subscribers": listeners,

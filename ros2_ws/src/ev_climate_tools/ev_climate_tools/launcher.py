@@ -25,12 +25,14 @@ from ev_climate_plant.validation import ConfigError
 
 from .graph import CONTROLLER_LAYERS, NodeSpec, bag_custom_data, controller_nodes, load_run_inputs, plant_node
 from .graph_file import graph_yaml, load_graph_file
-from .supervisor import Child, GraphWatcher
+from .supervisor import FINAL_ANSWER_TIMEOUT_S, Child, GraphWatcher
 from .usage import UsageError
 
 PROG = "graph"
 # Share of a real-time step's wall time an MPC solve may take before the fallback answers [-].
 REALTIME_BUDGET_SHARE = 0.5
+#: Longest wall time to take readiness statuses already delivered to the watcher [s].
+READY_DRAIN_S = 5.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -76,8 +78,8 @@ def _controller_graph(args: argparse.Namespace) -> tuple[list[NodeSpec], dict[st
     files = {f: str(Path(getattr(args, f)).resolve()) if getattr(args, f) else "" for f in ("scenario", "vehicle", "tuning")}
     recorded = args.record is not None
     controllers = controller_nodes(args.controller, files["scenario"], files["vehicle"], files["tuning"],
-                                   with_recorder=recorded)
-    plant = plant_node(args.controller, files["scenario"], files["vehicle"], with_recorder=recorded)
+                                   with_recorder=recorded, exit_when_done=True)
+    plant = plant_node(args.controller, files["scenario"], files["vehicle"], with_recorder=recorded, watched=True)
     if args.mode == "realtime":
         rate = args.rate or 1.0
         plant = dataclasses.replace(plant, parameters={**plant.parameters, "mode": "realtime", "real_time_factor": rate,
@@ -171,20 +173,44 @@ class Graph:
                 if code is None:
                     continue
                 if code == 0 and child.name == self.plan.finishes:
+                    if not all_ready:  # a short run can end before the watcher took every status
+                        self._report_ready(names, started)
                     return "finished"
+                if code == 0 and child.name in self.finishers:  # it answered the final state
+                    continue
                 how = f" (killed by {signal.Signals(-code).name})" if code < 0 else ""
                 tail = child.tail()
                 raise GraphFailed(f"node '{child.name}' exited with code {code}{how}" + (f": {tail}" if tail else ""))
             elapsed = time.monotonic() - started
             if not all_ready and all(n in self.watcher.ready for n in names):
                 all_ready = True
-                print(f"{PROG}: all {len(names)} nodes ready after {elapsed:.1f} s: "
-                      + "; ".join(f"{n}: {self.watcher.ready[n]}" for n in names), flush=True)
+                self._report_ready(names, started)
             if not all_ready and elapsed > self.plan.ready_timeout_s:
                 missing = [f"{n} ({self.watcher.waiting.get(n, 'no status')})" for n in names if n not in self.watcher.ready]
                 raise GraphFailed(f"not ready after --ready-timeout {self.plan.ready_timeout_s:g} s: " + ", ".join(missing))
             if self.plan.duration_s is not None and elapsed >= self.plan.duration_s:
                 return "duration"
+
+    def _report_ready(self, names: list[str], started: float) -> None:
+        """Print the readiness line once every node's status has been taken (a finished plant
+        waited for the watcher's acknowledgement, so its status is already here: a bounded drain)."""
+        deadline = time.monotonic() + READY_DRAIN_S
+        while not all(n in self.watcher.ready for n in names) and time.monotonic() < deadline:
+            self.watcher.spin(0.05)
+        if all(n in self.watcher.ready for n in names):
+            print(f"{PROG}: all {len(names)} nodes ready after {time.monotonic() - started:.1f} s: "
+                  + "; ".join(f"{n}: {self.watcher.ready[n]}" for n in names), flush=True)
+
+    @property
+    def finishers(self) -> set[str]:
+        """Nodes that end on their own once the final state is answered (``exit_when_done``)."""
+        return {s.name for s in self.plan.specs if s.parameters.get("exit_when_done") and s.name != self.plan.finishes}
+
+    def await_finishers(self) -> None:
+        """After the plant ended: let every finisher answer the final state and end (bounded wait)."""
+        for child in self.children:
+            if child.name in self.finishers:
+                child.wait(FINAL_ANSWER_TIMEOUT_S)
 
     def stop(self) -> dict[str, int]:
         """Stop every child, the last started first (the plant before the recorder); exit codes."""
@@ -218,8 +244,8 @@ def run(plan: LaunchPlan) -> int:
     try:
         graph.start()
         ended = graph.supervise()
-        if ended == "finished":
-            time.sleep(0.5)  # the last step's commands and status reach the recorder
+        if ended == "finished":  # the last step's commands and status reach the recorder
+            graph.await_finishers()
         codes = graph.stop()
         failed = {n: c for n, c in codes.items() if c not in (0, -signal.SIGINT)}
         print(f"{PROG}: stopped ({'scenario done' if ended == 'finished' else 'duration reached'}); exit codes {codes}",

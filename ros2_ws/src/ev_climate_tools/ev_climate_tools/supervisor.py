@@ -17,6 +17,10 @@ from pathlib import Path
 from .graph import NodeSpec
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
+#: Longest wall time to wait, after the plant ended, for a controller node to end on its own
+#: once it answered the final state (``exit_when_done``) [s]; then it is stopped, and its
+#: answer to the final state may be missing from the bag.
+FINAL_ANSWER_TIMEOUT_S = 10.0
 
 
 def _die_with_parent() -> None:
@@ -44,6 +48,13 @@ class Child:
 
     def poll(self) -> int | None:
         return self.process.poll()
+
+    def wait(self, timeout_s: float) -> int | None:
+        """The exit code once the process ends within ``timeout_s`` [s], else None (still running)."""
+        try:
+            return self.process.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            return None
 
     def stop(self, timeout_s: float = 10.0) -> int:
         """SIGINT, then SIGKILL after ``timeout_s``; also ends anything the node started; returns the exit code."""
