@@ -64,12 +64,15 @@ def test_direct_and_conic_solve_the_same_recorded_qps(layer, cond_block, vehicle
 
 
 def test_direct_path_is_smaller_and_says_what_it_is(vehicle, scenario):
-    """Soft bounds inside HPIPM: inputs are only the nu flows, no soft rows."""
+    """Soft bounds inside HPIPM: inputs are only the nu flow rates, no soft rows; every bound
+    a box bound but the pump sum."""
     ocp = UpperOcp(vehicle, scenario, UPPER).ocp
     qp = ocp._direct.qp
     assert ocp.qp_backend == "HPIPM direct (ctypes)"
     assert list(qp.nu[:-1]) == [ocp.nu] * UPPER.horizon and qp.nx[0] == 0
-    assert list(qp.ng[:-1]) == [ocp.nu + 1] * UPPER.horizon          # rate rows + pump sum
+    assert list(qp.nbu[:-1]) == [ocp.nu] * UPPER.horizon             # the rate bounds
+    assert list(qp.ng[:-1]) == [1] * UPPER.horizon                    # the pump sum
+    assert list(qp.nbx[1:]) == [ocp.ns + ocp.nu] * UPPER.horizon      # soft states, the flows
     assert list(qp.ns[1:]) == [ocp.ns] * UPPER.horizon and qp.nbx[0] == 0
     assert "called through ctypes" in ocp.backend
 

@@ -4,15 +4,19 @@ The glue between the multiple-shooting OCP (``MultipleShootingOcp`` of :mod:`.rt
 never imported) and :mod:`hpipm_direct`. It solves the same QP as the CasADi ``conic`` path
 (the Gauss-Newton SQP step at the re-simulated guess), written the way HPIPM wants it:
 
-* stage state ``z_k = [x_k, u_{k-1}]`` (nz), stage input the step of ``u_k`` (nu); ``z_0`` is
-  fixed (x0 and the previous input), so stage 0 has no state (``nx[0] = 0``): nothing to fix by
-  equal bounds;
-* dynamics ``dz_{k+1} = A_k dz_k + B_k du_k`` (the gaps are zero: the guess is re-simulated);
-* box bounds on the inputs (``idxbu``: every input, both sides finite), the rate bound and the
-  optional sum bound as general rows (``C = [0, -I]``, ``D = [I; 1']``), the soft state bounds
-  as box bounds on the soft states of ``z_{k+1}`` (``idxbx``) softened by HPIPM itself
-  (``idxs``; ``Zl = Zu = 2 slack_l2``, ``zl = zu = slack_l1``, slack >= 0): no slack inputs,
-  no soft rows; a missing upper side is masked, not a big number;
+* stage state ``z_k = [x_k, u_{k-1}]`` (nz), stage input the rate ``v_k = u_k - u_{k-1}``
+  (nu), so ``u_k = u_{k-1} + v_k``; ``z_0`` is fixed (x0 and the previous input), so stage 0
+  has no state (``nx[0] = 0``): nothing to fix by equal bounds;
+* dynamics ``dz_{k+1} = A_k dz_k + B_k dv_k`` (the gaps are zero: the guess is re-simulated);
+* every bound is a box bound (``idxbu``, ``idxbx``), the cheapest kind for HPIPM: the rate
+  bound on the input ``v_k``, the input bound on the copy ``u_k`` in ``z_{k+1}``, the soft state
+  bounds on the soft states of ``z_{k+1}``, softened by HPIPM itself (``idxs``; ``Zl = Zu =
+  2 slack_l2``, ``zl = zu = slack_l1``, slack >= 0: no slack inputs, no soft rows); a missing
+  upper side is masked, not a big number. Only the optional sum bound is a general row
+  (``C = [0, 1']``, ``D = 1'``). Measured per interior-point iteration on the lower layer's
+  QPs against the previous layout (the input as stage input, the rate as general rows):
+  114 vs 122 us without condensing, 90 vs 95 us in blocks of 4 stages (the Riccati recursion
+  over nz = 14 states, not the constraints, is most of the cost).
 * the Gauss-Newton cost ``Q, S, R, q, r`` of the stage residual.
 
 Everything that changes per step (dynamics, cost, bounds) is the output of ONE compiled
@@ -57,24 +61,23 @@ class HpipmRtiQp:
         self.soft_idx = np.asarray(sp.soft_idx, int)
         self.nsb = len(sp.soft_idx)  # bounded states (soft, or hard for the tests)
         ns_stage = len(soft)
-        ng = nu + (1 if sp.input_sum else 0)
+        ng = 1 if sp.input_sum else 0
         nx_ = [0] + [nz] * n
         nu_ = [nu] * n + [0]
-        self.qp = HpipmOcpQp(nx=nx_, nu=nu_, nbx=[0] + [self.nsb] * n, nbu=nu_,
+        # z_k's box bounds: the bounded (soft) states first, then the inputs u_{k-1} it holds
+        self.qp = HpipmOcpQp(nx=nx_, nu=nu_, nbx=[0] + [self.nsb + nu] * n, nbu=nu_,
                              ng=[ng] * n + [0], ns=[0] + [ns_stage] * n, settings=settings)
         qp = self.qp
-        # constant data: the rate/sum rows, the bound indices, the soft-constraint cost
+        # constant data: the sum row, the bound indices, the soft-constraint cost
         for k in range(n + 1):
             if k < n:
                 qp.stage("idxbu", k)[:] = np.arange(nu)
-                d = qp.stage("D", k)
-                d[:nu, :] = np.eye(nu)
-                if sp.input_sum:
-                    d[nu, :] = 1.0
-                if k > 0:
-                    qp.stage("C", k)[:nu, nx:] = -np.eye(nu)
+                if sp.input_sum:  # sum(u_k) = sum(u_{k-1}) + sum(v_k)
+                    qp.stage("D", k)[0, :] = 1.0
+                    if k > 0:
+                        qp.stage("C", k)[0, nx:] = 1.0
             if k > 0:
-                qp.stage("idxbx", k)[:] = self.soft_idx
+                qp.stage("idxbx", k)[:] = np.concatenate([self.soft_idx, nx + np.arange(nu)])
                 if ns_stage:
                     qp.stage("idxs", k)[:] = (nu if k < n else 0) + np.arange(ns_stage)
                     rev = qp.stage("idxs_rev", k)
@@ -82,7 +85,7 @@ class HpipmRtiQp:
                     qp.stage("Zl", k)[:] = qp.stage("Zu", k)[:] = 2.0 * sp.slack_l2
                     qp.stage("zl", k)[:] = qp.stage("zu", k)[:] = sp.slack_l1
                 if not sp.soft_upper:
-                    qp.set_bound_mask("ubx", k, np.zeros(self.nsb))
+                    qp.set_bound_mask("ubx", k, np.concatenate([np.zeros(self.nsb), np.ones(nu)]))
         self.z_next = np.zeros(nz * n)
         self.f = np.zeros(1)
         self.sum_bounds = np.zeros(2)
@@ -114,31 +117,29 @@ class HpipmRtiQp:
         ubx)``, dense, each in the stage-contiguous layout of the QP buffers."""
         ocp, sp = self.ocp, self.ocp.spec
         n, nx, nu, nz = self.n, self.nx, self.nu, self.nz
-        z, u = ca.SX.sym("z", nz), ca.SX.sym("u", nu)
+        z, v = ca.SX.sym("z", nz), ca.SX.sym("v", nu)
         p, sb = ca.SX.sym("p", ocp.n_params), ca.SX.sym("sb", 2)
         _, _, d, cp, lo, hi = ocp.split_params(p)
         x_k, u_km1 = z[:nx], z[nx:]
+        u = u_km1 + v
         x_next = ocp.step(x_k, u, d)
-        du = u - u_km1
-        r = sp.stage_residual(x_next, u, du, cp)
-        q_all = ca.vertcat(z, u)
-        jr = ca.jacobian(r, q_all)
+        r = sp.stage_residual(x_next, u, v, cp)
+        jr = ca.jacobian(r, ca.vertcat(z, v))
         h, g = 2 * jr.T @ jr, 2 * jr.T @ r
         z_next = ca.vertcat(x_next, u)
-        lg, ug = [sp.du_lb - du], [sp.du_ub - du]
-        if sp.input_sum:
-            lg.append(sb[0] - ca.sum1(u))
-            ug.append(sb[1] - ca.sum1(u))
+        lg, ug = ([sb[0] - ca.sum1(u)], [sb[1] - ca.sum1(u)]) if sp.input_sum else ([], [])
         y = ca.vertcat(*[x_next[i] for i in sp.soft_idx])
-        outs = [z_next, ca.sumsqr(r), ca.jacobian(z_next, z), ca.jacobian(z_next, u),
-                h[:nz, :nz], h[nz:, :nz], h[nz:, nz:], g[:nz], g[nz:], sp.u_lb - u, sp.u_ub - u,
-                ca.vertcat(*lg), ca.vertcat(*ug), lo - y, hi - y]
-        stage = ca.Function("hpipm_stage", [z, u, p, sb], [ca.densify(o) for o in outs],
+        outs = [z_next, ca.sumsqr(r), ca.jacobian(z_next, z), ca.jacobian(z_next, v),
+                h[:nz, :nz], h[nz:, :nz], h[nz:, nz:], g[:nz], g[nz:], sp.du_lb - v, sp.du_ub - v,
+                ca.vertcat(*lg), ca.vertcat(*ug), ca.vertcat(lo - y, sp.u_lb - u),
+                ca.vertcat(hi - y, sp.u_ub - u)]
+        stage = ca.Function("hpipm_stage", [z, v, p, sb], [ca.densify(o) for o in outs],
                             {"cse": True})
         w, pm, sbm = ca.MX.sym("w", ocp.n_w), ca.MX.sym("p", ocp.n_params), ca.MX.sym("sb", 2)
         uu = ca.reshape(w[:n * ocp.stage], ocp.stage, n)[nz:nz + nu, :]
+        rates = uu - ca.horzcat(pm[nx:nz], uu[:, :-1])  # v_k = u_k - u_{k-1}, u_{-1} from p
         roll = stage.mapaccum("hpipm_rollout", n)
-        res = roll(pm[:nz], uu, ca.repmat(pm, 1, n), ca.repmat(sbm, 1, n))
+        res = roll(pm[:nz], rates, ca.repmat(pm, 1, n), ca.repmat(sbm, 1, n))
         zn, f, a, b, q, s, rr, qv, rv, lbu, ubu, lgm, ugm, lbx, ubx = res
         outs = [ca.vec(zn), ca.sum2(f), ca.vec(a[:, nz:]), ca.vec(b), ca.vec(q[:, nz:]),
                 ca.vec(s[:, nz:]), ca.vec(rr), ca.vec(qv[:, 1:]), ca.vec(rv), ca.vec(lbu),
@@ -163,8 +164,9 @@ class HpipmRtiQp:
     def step(self, w: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, str, bool, float]:
         """One SQP step from ``w``: (new w, status text, QP solved, model cost).
 
-        The new w carries the re-simulated states plus the QP step, the stepped inputs and
-        the slacks HPIPM found (absolute: one slack per soft state, lower + upper side).
+        The new w carries the re-simulated states plus the QP step, the stepped inputs (their
+        step is that of the copy u_k in z_{k+1}) and the slacks HPIPM found (absolute: one slack
+        per soft state, lower + upper side).
         """
         self.evaluate(w, p)
         qp = self.qp
@@ -172,7 +174,8 @@ class HpipmRtiQp:
         out = np.empty_like(w)
         nz = self.nz
         out[:nz] = p[:nz]
-        dx, du = qp.sol["x"][:self.n * nz], qp.sol["u"][:self.n * self.nu]
+        dx = qp.sol["x"][:self.n * nz]
+        du = dx.reshape(self.n, nz)[:, self.nx:].ravel()
         out[self._iz] = self.z_next + dx
         out[self._iu] = w[self._iu] + du
         #: Largest entry of the QP step (states, inputs, slacks) [decision-vector units].
