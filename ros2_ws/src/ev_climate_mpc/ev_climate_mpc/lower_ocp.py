@@ -41,16 +41,18 @@ _SECTIONS = SECTION_STATE.slice("sections")
 #: parameter vector only: the layer declares one-sided soft bounds (``soft_upper=False``).
 NO_UPPER_BOUND_C = 1e3
 
-#: The layer's solver defaults (HPIPM called directly, partial condensing into blocks of 4),
-#: measured on the 33 lower QPs of the bench's closed loop (door open 25 s, recovery): IPM
+#: The layer's solver defaults (HPIPM called directly, the fixed total eliminated), measured on
+#: the 33 lower QPs of the bench's closed loop (door open 25 s, then the recovery): IPM
 #: iterations mean / max, largest error of the first control against the tight (1e-10)
-#: solution: ``balance`` 1e-4 (the previous default) 9.2 / 19 / 1.3e-3, ``balance`` 1e-3
-#: 8.9 / 18 / 6.4e-3, ``robust`` 1e-4 7.2 / 11 / 1.6e-3, ``robust`` 1e-5 7.3 / 11 / 1.6e-4
-#: (~95 us per iteration): the door-open QPs, with the soft minimum temperature and the
-#: vent bounds active, take 13-19 iterations in ``balance`` and at most 11 in ``robust``,
-#: so ``robust`` 1e-5 is both ten times more accurate and ~40 % faster in the worst case.
-#: The upper layer's setting (``ev_climate_mpc.upper_ocp.UPPER_SOLVER``) is the same.
-LOWER_SOLVER = SolverOptions(hpipm_mode="robust", qp_tol=1e-5, ric_alg="lq")
+#: solution. Before the elimination: ``balance`` 1e-4 (the first default) 9.2 / 19 / 1.3e-3,
+#: ``balance`` 1e-3 8.9 / 18 / 6.4e-3, ``robust`` 1e-4 7.2 / 11 / 1.6e-3, ``robust`` 1e-5
+#: 7.3 / 11 / 1.6e-4: the door-open QPs, with the soft minimum temperature and the vent
+#: bounds active, take 13-19 iterations in ``balance`` and at most 11 in ``robust``;
+#: ``speed`` failed on 1-2 of them. With the elimination: ``robust`` 1e-5 7.2 / 11 / 4.6e-4,
+#: ``robust`` 1e-6 7.3 / 11 / 2e-5 at the same time (0.69 / 0.99 ms median / max per solve
+#: with blocks of 3 stages; 0.72 / 1.03 ms with blocks of 4). The upper layer's setting
+#: (``ev_climate_mpc.upper_ocp.UPPER_SOLVER``) is robust 1e-5 in blocks of 4.
+LOWER_SOLVER = SolverOptions(hpipm_mode="robust", qp_tol=1e-6, ric_alg="lq", qp_cond_block=3)
 
 
 class LowerParams(Parameters):
@@ -137,7 +139,7 @@ class LowerOcp:
                        stage_residual=lower_stage_residual(pr.alpha, pr.beta, self.total),
                        n_cost_params=1, soft_idx=tuple(SECTION_STATE.indices(SECTION_STATE.groups["sections"])),
                        u_lb=self.u_lb, u_ub=self.u_ub, du_lb=-du, du_ub=du, slack_l1=pr.slack_l1, slack_l2=pr.slack_l2,
-                       input_sum=True, soft_upper=False)
+                       input_sum=True, fixed_input_sum=True, soft_upper=False)
         self.ocp = make_ocp(spec, options or LOWER_SOLVER)
         self.ocp.set_input_sum_bounds(self.total, self.total)
 

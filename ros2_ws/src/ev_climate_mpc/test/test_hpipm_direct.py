@@ -77,6 +77,23 @@ def test_direct_path_is_smaller_and_says_what_it_is(vehicle, scenario):
     assert "called through ctypes" in ocp.backend
 
 
+def test_lower_qp_eliminates_the_fixed_total(vehicle, scenario):
+    """The blower flow is fixed: the last airflow is the total minus the others, one QP input and
+    state fewer per stage; its bound and rate bound are the two general rows. The plans of the
+    recorded QPs sum to the total to round-off, and a non-fixed sum is refused."""
+    lower = LowerOcp(vehicle, scenario)
+    ocp, n = lower.ocp, lower.params.horizon
+    qp = ocp._direct.qp
+    assert list(qp.nu[:-1]) == [ocp.nu - 1] * n and list(qp.nx[1:]) == [ocp.nx + ocp.nu - 1] * n
+    assert list(qp.ng[:-1]) == [2] * n
+    for w, p, _door in recorded_qps()["lower"]:
+        wd, _, solved, _ = ocp._direct.step(w, p)
+        assert solved
+        np.testing.assert_allclose(ocp.unpack(wd)[0].sum(axis=1), lower.total, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="fixed"):
+        ocp.set_input_sum_bounds(0.5 * lower.total, lower.total)
+
+
 def test_one_sided_soft_bound_is_masked_not_a_big_number():
     """x_k >= 3 softened, no upper side (masked): the masked ubx = 0 never binds."""
     qp = HpipmOcpQp(nx=[0, 1, 1], nu=[1, 1, 0], nbx=[0, 1, 1], nbu=[0, 0, 0],

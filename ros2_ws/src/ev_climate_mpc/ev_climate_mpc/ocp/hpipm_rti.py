@@ -13,7 +13,12 @@ never imported) and :mod:`hpipm_direct`. It solves the same QP as the CasADi ``c
   bounds on the soft states of ``z_{k+1}``, softened by HPIPM itself (``idxs``; ``Zl = Zu =
   2 slack_l2``, ``zl = zu = slack_l1``, slack >= 0: no slack inputs, no soft rows); a missing
   upper side is masked, not a big number. Only the optional sum bound is a general row
-  (``C = [0, 1']``, ``D = 1'``). Measured per interior-point iteration on the lower layer's
+  (``C = [0, 1']``, ``D = 1'``);
+* a fixed sum (``OcpSpec.fixed_input_sum``: the lower layer's blower flow) is not a row: the
+  last input is eliminated (``u_last = total - sum(the others)``), so the QP carries m = nu - 1
+  inputs and their copies, and the last input's bound and rate bound become two general rows
+  (``C = [0, -1']``, ``D = -1'``; measured on synthetic QPs of the lower layer's size: 17 % less
+  time per interior-point iteration). Measured per interior-point iteration on the lower layer's
   QPs against the previous layout (the input as stage input, the rate as general rows):
   114 vs 122 us without condensing, 90 vs 95 us in blocks of 4 stages (the Riccati recursion
   over nz = 14 states, not the constraints, is most of the cost).
@@ -61,32 +66,40 @@ class HpipmRtiQp:
         self.soft_idx = np.asarray(sp.soft_idx, int)
         self.nsb = len(sp.soft_idx)  # bounded states (soft, or hard for the tests)
         ns_stage = len(soft)
-        ng = 1 if sp.input_sum else 0
-        nx_ = [0] + [nz] * n
-        nu_ = [nu] * n + [0]
+        #: Whether the last input is eliminated (a fixed sum); m inputs stay in the QP.
+        self.eliminated = bool(sp.input_sum and sp.fixed_input_sum)
+        m = nu - 1 if self.eliminated else nu
+        self.m, self.nzq = m, nx + m  # QP inputs, QP stage states [x_k, the kept u_{k-1}]
+        ng = 2 if self.eliminated else (1 if sp.input_sum else 0)
+        nx_ = [0] + [self.nzq] * n
+        nu_ = [m] * n + [0]
         # z_k's box bounds: the bounded (soft) states first, then the inputs u_{k-1} it holds
-        self.qp = HpipmOcpQp(nx=nx_, nu=nu_, nbx=[0] + [self.nsb + nu] * n, nbu=nu_,
+        self.qp = HpipmOcpQp(nx=nx_, nu=nu_, nbx=[0] + [self.nsb + m] * n, nbu=nu_,
                              ng=[ng] * n + [0], ns=[0] + [ns_stage] * n, settings=settings)
         qp = self.qp
-        # constant data: the sum row, the bound indices, the soft-constraint cost
+        # constant data: the general rows, the bound indices, the soft-constraint cost
         for k in range(n + 1):
             if k < n:
-                qp.stage("idxbu", k)[:] = np.arange(nu)
-                if sp.input_sum:  # sum(u_k) = sum(u_{k-1}) + sum(v_k)
+                qp.stage("idxbu", k)[:] = np.arange(m)
+                if self.eliminated:  # u_last(k) = total - sum(kept u_{k-1} + v_k): bound, rate
+                    qp.stage("D", k)[:, :] = -1.0
+                    if k > 0:
+                        qp.stage("C", k)[0, nx:] = -1.0
+                elif sp.input_sum:  # sum(u_k) = sum(u_{k-1}) + sum(v_k)
                     qp.stage("D", k)[0, :] = 1.0
                     if k > 0:
                         qp.stage("C", k)[0, nx:] = 1.0
             if k > 0:
-                qp.stage("idxbx", k)[:] = np.concatenate([self.soft_idx, nx + np.arange(nu)])
+                qp.stage("idxbx", k)[:] = np.concatenate([self.soft_idx, nx + np.arange(m)])
                 if ns_stage:
-                    qp.stage("idxs", k)[:] = (nu if k < n else 0) + np.arange(ns_stage)
+                    qp.stage("idxs", k)[:] = (m if k < n else 0) + np.arange(ns_stage)
                     rev = qp.stage("idxs_rev", k)
-                    rev[(nu if k < n else 0) + np.arange(ns_stage)] = np.arange(ns_stage)
+                    rev[(m if k < n else 0) + np.arange(ns_stage)] = np.arange(ns_stage)
                     qp.stage("Zl", k)[:] = qp.stage("Zu", k)[:] = 2.0 * sp.slack_l2
                     qp.stage("zl", k)[:] = qp.stage("zu", k)[:] = sp.slack_l1
                 if not sp.soft_upper:
-                    qp.set_bound_mask("ubx", k, np.concatenate([np.zeros(self.nsb), np.ones(nu)]))
-        self.z_next = np.zeros(nz * n)
+                    qp.set_bound_mask("ubx", k, np.concatenate([np.zeros(self.nsb), np.ones(m)]))
+        self.z_next = np.zeros(self.nzq * n)
         self.f = np.zeros(1)
         self.sum_bounds = np.zeros(2)
         self.p = np.zeros(ocp.n_params)
@@ -116,33 +129,42 @@ class HpipmRtiQp:
         """``(w, p, sum_bounds) -> (z_next, f, A, B, Q, S, R, q, r, lbu, ubu, lg, ug, lbx,
         ubx)``, dense, each in the stage-contiguous layout of the QP buffers."""
         ocp, sp = self.ocp, self.ocp.spec
-        n, nx, nu, nz = self.n, self.nx, self.nu, self.nz
-        z, v = ca.SX.sym("z", nz), ca.SX.sym("v", nu)
-        p, sb = ca.SX.sym("p", ocp.n_params), ca.SX.sym("sb", 2)
-        _, _, d, cp, lo, hi = ocp.split_params(p)
-        x_k, u_km1 = z[:nx], z[nx:]
-        u = u_km1 + v
+        n, nx, nu, nz, m, nzq = self.n, self.nx, self.nu, self.nz, self.m, self.nzq
+        z, v = ca.SX.sym("z", nzq), ca.SX.sym("v", m)
+        p, sb, first = ca.SX.sym("p", ocp.n_params), ca.SX.sym("sb", 2), ca.SX.sym("first")
+        _, u_prev, d, cp, lo, hi = ocp.split_params(p)
+        x_k, kept_km1 = z[:nx], z[nx:]
+        kept = kept_km1 + v
+        if self.eliminated:  # the last input from the total; its previous value from p at k = 0
+            u = ca.vertcat(kept, sb[0] - ca.sum1(kept))
+            last_km1 = first * u_prev[nu - 1] + (1 - first) * (sb[0] - ca.sum1(kept_km1))
+            du = u - ca.vertcat(kept_km1, last_km1)
+            lg = [sp.u_lb[-1] - u[-1], sp.du_lb[-1] - du[-1]]
+            ug = [sp.u_ub[-1] - u[-1], sp.du_ub[-1] - du[-1]]
+        else:
+            u, du = kept, v
+            lg, ug = ([sb[0] - ca.sum1(u)], [sb[1] - ca.sum1(u)]) if sp.input_sum else ([], [])
         x_next = ocp.step(x_k, u, d)
-        r = sp.stage_residual(x_next, u, v, cp)
+        r = sp.stage_residual(x_next, u, du, cp)
         jr = ca.jacobian(r, ca.vertcat(z, v))
         h, g = 2 * jr.T @ jr, 2 * jr.T @ r
-        z_next = ca.vertcat(x_next, u)
-        lg, ug = ([sb[0] - ca.sum1(u)], [sb[1] - ca.sum1(u)]) if sp.input_sum else ([], [])
+        z_next = ca.vertcat(x_next, kept)
         y = ca.vertcat(*[x_next[i] for i in sp.soft_idx])
         outs = [z_next, ca.sumsqr(r), ca.jacobian(z_next, z), ca.jacobian(z_next, v),
-                h[:nz, :nz], h[nz:, :nz], h[nz:, nz:], g[:nz], g[nz:], sp.du_lb - v, sp.du_ub - v,
-                ca.vertcat(*lg), ca.vertcat(*ug), ca.vertcat(lo - y, sp.u_lb - u),
-                ca.vertcat(hi - y, sp.u_ub - u)]
-        stage = ca.Function("hpipm_stage", [z, v, p, sb], [ca.densify(o) for o in outs],
+                h[:nzq, :nzq], h[nzq:, :nzq], h[nzq:, nzq:], g[:nzq], g[nzq:],
+                sp.du_lb[:m] - v, sp.du_ub[:m] - v, ca.vertcat(*lg), ca.vertcat(*ug),
+                ca.vertcat(lo - y, sp.u_lb[:m] - kept), ca.vertcat(hi - y, sp.u_ub[:m] - kept)]
+        stage = ca.Function("hpipm_stage", [z, v, p, sb, first], [ca.densify(o) for o in outs],
                             {"cse": True})
         w, pm, sbm = ca.MX.sym("w", ocp.n_w), ca.MX.sym("p", ocp.n_params), ca.MX.sym("sb", 2)
-        uu = ca.reshape(w[:n * ocp.stage], ocp.stage, n)[nz:nz + nu, :]
-        rates = uu - ca.horzcat(pm[nx:nz], uu[:, :-1])  # v_k = u_k - u_{k-1}, u_{-1} from p
+        uu = ca.reshape(w[:n * ocp.stage], ocp.stage, n)[nz:nz + m, :]
+        rates = uu - ca.horzcat(pm[nx:nx + m], uu[:, :-1])  # v_k = u_k - u_{k-1}, u_{-1} from p
+        firsts = ca.DM([[1.0] + [0.0] * (n - 1)])
         roll = stage.mapaccum("hpipm_rollout", n)
-        res = roll(pm[:nz], rates, ca.repmat(pm, 1, n), ca.repmat(sbm, 1, n))
+        res = roll(pm[:nzq], rates, ca.repmat(pm, 1, n), ca.repmat(sbm, 1, n), firsts)
         zn, f, a, b, q, s, rr, qv, rv, lbu, ubu, lgm, ugm, lbx, ubx = res
-        outs = [ca.vec(zn), ca.sum2(f), ca.vec(a[:, nz:]), ca.vec(b), ca.vec(q[:, nz:]),
-                ca.vec(s[:, nz:]), ca.vec(rr), ca.vec(qv[:, 1:]), ca.vec(rv), ca.vec(lbu),
+        outs = [ca.vec(zn), ca.sum2(f), ca.vec(a[:, nzq:]), ca.vec(b), ca.vec(q[:, nzq:]),
+                ca.vec(s[:, nzq:]), ca.vec(rr), ca.vec(qv[:, 1:]), ca.vec(rv), ca.vec(lbu),
                 ca.vec(ubu), ca.vec(lgm), ca.vec(ugm), ca.vec(lbx), ca.vec(ubx)]
         return ca.Function("hpipm_data", [w, pm, sbm], [ca.densify(o) for o in outs],
                            ["w", "p", "sum_bounds"], list(_OUTPUTS))
@@ -172,14 +194,16 @@ class HpipmRtiQp:
         qp = self.qp
         status = qp.solve()
         out = np.empty_like(w)
-        nz = self.nz
+        n, nx, nz = self.n, self.nx, self.nz
         out[:nz] = p[:nz]
-        dx = qp.sol["x"][:self.n * nz]
-        du = dx.reshape(self.n, nz)[:, self.nx:].ravel()
-        out[self._iz] = self.z_next + dx
-        out[self._iu] = w[self._iu] + du
+        dz = qp.sol["x"][:n * self.nzq].reshape(n, self.nzq)
+        u_old = w[self._iu].reshape(n, self.nu)
+        kept = u_old[:, :self.m] + dz[:, nx:]
+        u_new = np.hstack([kept, self.sum_bounds[0] - kept.sum(axis=1, keepdims=True)]) if self.eliminated else kept
+        out[self._iz] = np.hstack([self.z_next.reshape(n, self.nzq)[:, :nx] + dz[:, :nx], u_new]).ravel()
+        out[self._iu] = u_new.ravel()
         #: Largest entry of the QP step (states, inputs, slacks) [decision-vector units].
-        self.last_step = max(float(np.max(np.abs(dx))), float(np.max(np.abs(du))))
+        self.last_step = max(float(np.max(np.abs(dz[:, :nx]))), float(np.max(np.abs(u_new - u_old))))
         if self._is.size:
             if qp.ns[1]:
                 out[self._is] = qp.sol["sl"][:self._is.size] + qp.sol["su"][:self._is.size]

@@ -96,6 +96,8 @@ class MultipleShootingOcp(OcpBase):
 
     def set_input_sum_bounds(self, lo: float, hi: float) -> None:
         """Bounds of ``sum(u_k)`` for the next solves [input units] (both QP interfaces)."""
+        if self.spec.fixed_input_sum and lo != hi:
+            raise ValueError(f"the input sum of this OCP is fixed: bounds {lo:g} and {hi:g} must be equal")
         super().set_input_sum_bounds(lo, hi)
         if self._direct is not None:
             self._direct.sum_bounds[:] = (lo, hi)

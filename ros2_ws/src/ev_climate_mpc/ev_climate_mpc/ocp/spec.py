@@ -49,7 +49,7 @@ class SolverOptions:
             them on the direct path): never on the lower layer; ``balance`` (the default)
             none over the test scenarios. Each layer's measured setting is
             ``ev_climate_mpc.upper_ocp.UPPER_SOLVER`` / ``ev_climate_mpc.lower_ocp.LOWER_SOLVER``
-            (both robust, 1e-5).
+            (robust, 1e-5 and 1e-6).
         qp_tol: HPIPM's exit tolerance on every residual (stationarity, equality,
             inequality, complementarity) [-]; None keeps the mode's preset (1e-8 in
             ``balance``). 1e-4 took 6-8 instead of 8-12 interior-point iterations on the
@@ -116,6 +116,9 @@ class OcpSpec:
         slack_l1, slack_l2: weights of the exact (L1) and smooth (L2) slack penalty [1/K, 1/K^2].
         input_sum: add the linear constraint ``sum_lo <= sum(u_k) <= sum_hi`` (bounds given
             per solve).
+        fixed_input_sum: with ``input_sum``, the two bounds are always equal (a fixed total):
+            the direct HPIPM path then eliminates the last input (the total minus the others),
+            one QP input, state and equality row fewer per stage.
         soft_upper: whether the soft bounds have an upper side; False drops those rows
             (``soft_hi`` is then ignored), one QP row less per soft state and stage.
     """
@@ -133,6 +136,7 @@ class OcpSpec:
     slack_l2: float = 1e3
     input_sum: bool = False
     soft_upper: bool = True
+    fixed_input_sum: bool = False
 
 
 @dataclass
