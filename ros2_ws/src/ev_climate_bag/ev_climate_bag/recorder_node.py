@@ -69,7 +69,10 @@ class Recorder(Node):
 
     ``include``/``exclude`` are regular expressions matched (``re.fullmatch``) against
     the topic name.  ``stop()`` (or ``close()``) ends the recording cleanly and returns
-    the per-topic counts; ``counts()`` reads them at any time.
+    the per-topic counts; ``counts()`` reads them at any time. ``message_info=False`` takes
+    the messages without their DDS message info, as Jazzy's ``EventsExecutor`` requires (it
+    raises ``SystemError`` on callbacks that take it): a message's publish time is then its
+    receive time, everything else is the same.
     """
 
     def __init__(self, bag_dir: str | Path, *,
@@ -83,13 +86,15 @@ class Recorder(Node):
                  flush_interval_s: float = DEFAULT_FLUSH_INTERVAL_S,
                  node_name: str = 'ev_climate_recorder',
                  custom_data: dict[str, str] | None = None,
-                 context: Context | None = None) -> None:
+                 context: Context | None = None,
+                 message_info: bool = True) -> None:
         super().__init__(node_name, context=context, start_parameter_services=False, parameter_overrides=[
             Parameter('use_sim_time', Parameter.Type.BOOL, bool(use_sim_time))])
         self._include = re.compile(include) if include else None
         self._exclude = re.compile(exclude) if exclude else None
         self._include_hidden = include_hidden
         self._qos_depth = int(qos_depth)
+        self._message_info = bool(message_info)
         self._record_lock = threading.Lock()
         self._skipped: set[str] = set()
         self._recorded_subs: dict[str, Any] = {}
@@ -151,8 +156,9 @@ class Recorder(Node):
         self._writer.add_topic(topic, type_name, offers,
                                type_hash if type_hash.startswith('RIHS') else None)
         qos = adapt_to_offers(offers, self._qos_depth)
-        self._recorded_subs[topic] = subscription_without_qos_events(
-            self, msg_type, topic, partial(self._on_message, topic), qos, raw=True)
+        callback = (partial(self._on_message, topic) if self._message_info
+                    else lambda data, topic=topic: self._on_message(topic, data, {}))
+        self._recorded_subs[topic] = subscription_without_qos_events(self, msg_type, topic, callback, qos, raw=True)
         self.get_logger().info(f'recording {topic} [{type_name}] '
                                f'{qos.reliability.short_key}/{qos.durability.short_key}')
 

@@ -95,6 +95,8 @@ class ControllerNode(Node):
         self.exit_when_done = params.exit_when_done
         #: Whether the scenario's final state has been answered.
         self.finished = False
+        #: Steps answered so far (one status, and a command per output of the layer, each) [-].
+        self.answers = 0
         self._build_layer()
         # The plant's set point (transient local: the one in force reaches a late joiner too).
         subscription_without_qos_events(self, CabinSetpoint, TOPICS["setpoint"], self._on_setpoint, EVENT_QOS)
@@ -220,6 +222,7 @@ class ControllerNode(Node):
             status, rejected_inputs=status.rejected_inputs + self.rejected_inputs)))
         msg.header.stamp = stamp
         self.pub_status.publish(msg)
+        self.answers += 1
         if stamp_ns(stamp) >= round(self.scenario.duration * 1e9) - _STAMP_TOL_NS:
             self.finished = True
 

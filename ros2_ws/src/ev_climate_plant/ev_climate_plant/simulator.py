@@ -82,6 +82,7 @@ class PlantSimulator:
         self.door_events_log: list[DoorLogEntry] = []
         self.clamp_count = 0
         self.last_clamped: tuple[str, ...] = ()
+        self._outputs: dict[str, float] | None = None  # of the current state; None after a change
 
     # ---------------------------------------------------------------- properties / queries
     @property
@@ -164,9 +165,14 @@ class PlantSimulator:
         )
 
     def outputs(self) -> dict[str, float]:
-        """Algebraic outputs (``OUTPUT``) at the current state, last input and current disturbances."""
-        y = np.asarray(self.model.outputs(self.x, self.u, self.disturbances(self.t_s))).ravel()
-        return OUTPUT.as_dict(y)
+        """Algebraic outputs (``OUTPUT``) at the current state, last input and current disturbances.
+
+        Evaluated once per state (every plant message of a step reads them), a fresh dict each call.
+        """
+        if self._outputs is None:
+            y = np.asarray(self.model.outputs(self.x, self.u, self.disturbances(self.t_s))).ravel()
+            self._outputs = OUTPUT.as_dict(y)
+        return dict(self._outputs)
 
     def stored_energy_j(self) -> float:
         """Thermal energy stored in all thermal masses relative to 0 degC [J]."""
@@ -201,6 +207,7 @@ class PlantSimulator:
         if changed:
             self.clamp_count += 1
         self.u = c
+        self._outputs = None
         t0 = self.t_s
         d = self.step_disturbances(t0)
         x_next, de = self._step(self.x, c, d)
@@ -221,11 +228,13 @@ class PlantSimulator:
         """
         self.scenario = validate_model(Scenario, {**self.scenario.model_dump(), **changes}, "request")
         self._events = sorted(self.scenario.door_events, key=lambda e: e.time_s)
+        self._outputs = None
 
     def reset_state(self) -> None:
         """Back to the scenario's initial state; time goes on (a clock never runs backwards) and the
         energy bookkeeping restarts from here."""
         self.x = initial_state(self.scenario)
+        self._outputs = None
         self.energy = {n: 0.0 for n in ENERGY.names}
         self.stored_energy_initial_j = self.stored_energy_j()
 

@@ -223,3 +223,24 @@ def test_step_size_and_substeps_follow_scenario():
         sim.step(sim.nominal_input(0.0, 0.2))
     assert sim.t_s == pytest.approx(2.0)
     assert abs(sim.energy_balance_error_j()) < 1e-6
+
+
+def test_outputs_are_evaluated_once_per_state_and_follow_every_change(monkeypatch):
+    """Every plant message of a step reads the outputs: one model evaluation per state, and a
+    step, a reset or a scenario change gives the outputs of the new state (never stale ones)."""
+    sim = PlantSimulator(load_vehicle_params(), load_scenario())
+    calls = []
+    evaluate = sim.model.outputs
+    monkeypatch.setattr(sim.model, "outputs", lambda *a: calls.append(1) or evaluate(*a))
+
+    def fresh() -> dict:
+        y = np.asarray(evaluate(sim.x, sim.u, sim.disturbances(sim.t_s))).ravel()
+        return dict(zip(sim.outputs().keys(), y))
+
+    assert sim.outputs() == sim.outputs() == fresh() and len(calls) == 1
+    sim.step(sim.nominal_input(0.05, 0.15))
+    assert sim.outputs() == fresh() and len(calls) == 2
+    sim.reset_state()
+    assert sim.outputs() == fresh() and len(calls) == 3
+    sim.change_scenario(ambient_temperature_c=-20.0)
+    assert sim.outputs() == fresh() and len(calls) == 4

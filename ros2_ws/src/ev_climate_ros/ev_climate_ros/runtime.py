@@ -186,9 +186,11 @@ def make_executor(context: Any = None) -> Any:
 
     Measured (multi-process case study, hierarchical, loaded 2-core machine): real-time
     factor 85-108 -> 146-173 with identical message counts in the bag; the case-study and
-    reliability tests pass on both. The recorder and the in-process graph keep the
-    ``SingleThreadedExecutor``: Jazzy's EventsExecutor raises ``SystemError`` on callbacks
-    that take the MessageInfo (source timestamp) the recorder stores.
+    reliability tests pass on both. Also the executor of the in-process case study, whose
+    recorder then takes its messages without the MessageInfo (Jazzy's EventsExecutor raises
+    ``SystemError`` on callbacks that take it): in-process real-time factor 258 -> 370 for
+    the hierarchical graph (quiet machine). The recorder process keeps the
+    ``SingleThreadedExecutor`` and the messages' source timestamps.
     """
     if os.environ.get(EXECUTOR_ENV, "events") == "events":
         from rclpy.experimental import EventsExecutor

@@ -22,6 +22,7 @@ import threading
 import time
 from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 from dataclasses import dataclass
+from typing import Any
 from pathlib import Path
 
 import yaml
@@ -189,41 +190,67 @@ def _supervise(plan: RunPlan, plant: Child, children: list[Child], watcher: Cloc
 
 
 # ---------------------------------------------------------------------------- in-process
+#: Wall time the in-process runner spins between progress updates and checks [s].
+IN_PROCESS_SPIN_S = 0.05
+
+
+def _recorded_all(recorder: Any, plant: Any, nodes: list) -> bool:
+    """Whether the recorder holds every plant state and every controller answer published so far
+    (counted: the in-process run ends on this, not after a wait)."""
+    from ev_climate_mpc.controller_node import LAYER_OUTPUTS
+    from ev_climate_ros.topics import STATE_KINDS, TOPICS
+
+    counts = recorder.counts()
+    states = plant.sim.k + 1  # step 0 included
+    want = {TOPICS[kind]: states for kind in STATE_KINDS}
+    want[TOPICS["status"]] = sum(n.answers for n in nodes)
+    for kind, topic in (("coolant", TOPICS["coolant_cmd"]), ("airflow", TOPICS["airflow_cmd"])):
+        want[topic] = sum(n.answers for n in nodes if kind in LAYER_OUTPUTS[n.layer_name])
+    return all(counts.get(topic, 0) >= n for topic, n in want.items())
+
+
 def run_in_process(plan: RunPlan, controller: str, stage: Path, progress) -> None:
-    """The same graph with every node on one executor in this process."""
-    from rclpy.executors import SingleThreadedExecutor
+    """The same graph with every node on one executor in this process (rclpy's EventsExecutor:
+    the recorder takes its messages without message info, publish time = receive time)."""
+    from rclpy.clock import Clock as RosClock, ClockType
     from rclpy.parameter import Parameter
+    from rclpy.task import Future
 
     from ev_climate_mpc.controller_node import ControllerNode
     from ev_climate_plant.plant_node import PlantNode
 
     from ev_climate_bag.recorder_node import Recorder
     from ev_climate_ros.isolation import isolated_context
+    from ev_climate_ros.runtime import make_executor
 
     def overrides(spec: NodeSpec) -> list[Parameter]:
         return [Parameter(k, value=v) for k, v in spec.parameters.items()]
 
     with isolated_context() as context:
         recorder = Recorder(stage / controller, use_sim_time=True, context=context,
-                            custom_data={**plan.custom_data, "controller": controller})
+                            custom_data={**plan.custom_data, "controller": controller}, message_info=False)
         nodes = [ControllerNode(spec.name, context=context, parameter_overrides=overrides(spec))
                  for spec in controller_nodes(controller, plan.scenario_file, plan.vehicle_file, plan.tuning_file)]
         plant_spec = plant_node(controller, plan.scenario_file, plan.vehicle_file, with_recorder=True)
         plant = PlantNode(context=context, parameter_overrides=overrides(plant_spec))
-        executor = SingleThreadedExecutor(context=context)
+        executor = make_executor(context)
         for node in (recorder, *nodes, plant):
             executor.add_node(node)
         deadline = time.monotonic() + plan.timeout_s
+        # Spin inside rclpy's own loop (not one Python round per event): a wall-clock tick ends
+        # each spin, for the progress bar, the timeout and the end condition.
+        tick = [Future()]
+        ticker = plant.create_timer(IN_PROCESS_SPIN_S, lambda: tick[0].done() or tick[0].set_result(None),
+                                    clock=RosClock(clock_type=ClockType.STEADY_TIME))
         try:
-            while not plant.finished:
-                executor.spin_once(timeout_sec=0.05)
+            while not (plant.finished and all(n.finished for n in nodes) and _recorded_all(recorder, plant, nodes)):
+                tick[0] = Future()
+                executor.spin_until_future_complete(tick[0], timeout_sec=1.0)
                 progress(plant.sim.t_s)
                 if time.monotonic() > deadline:
                     raise RunFailed(f"the run did not finish within --timeout {plan.timeout_s:g} s")
-            linger = time.monotonic() + 0.3
-            while time.monotonic() < linger:
-                executor.spin_once(timeout_sec=0.02)
         finally:
+            plant.destroy_timer(ticker)
             recorder.stop()
             executor.shutdown()
             for node in (recorder, *nodes, plant):
