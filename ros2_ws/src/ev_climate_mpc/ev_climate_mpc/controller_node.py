@@ -20,7 +20,6 @@ Solver trouble is the core's business: a failed solve is served by the layer's f
 """
 from __future__ import annotations
 
-import dataclasses
 import sys
 from typing import Annotated, Literal, Optional
 
@@ -42,7 +41,7 @@ from ev_climate_ros.runtime import (
     run_node, subscription_without_qos_events, without_parameter_services,
 )
 from ev_climate_ros.schedule_conversions import schedule_from_message
-from ev_climate_ros.status import LayerStatus
+from ev_climate_ros.status import STATUS_FIELDS, LayerStatus
 from ev_climate_ros.topics import COMMAND_QOS, EVENT_QOS, STATE_QOS, TOPICS
 
 from .budget import BudgetedLayer
@@ -218,8 +217,9 @@ class ControllerNode(Node):
             self.pub_coolant.publish(coolant_command(stamp, coolant))
         if "airflow" in outputs:
             self.pub_airflow.publish(airflow_command(stamp, airflow))
-        msg = ControllerStatus(**dataclasses.asdict(dataclasses.replace(
-            status, rejected_inputs=status.rejected_inputs + self.rejected_inputs)))
+        # Field by field: the record is flat (dataclasses.asdict deep-copies, a share of each step).
+        msg = ControllerStatus(**{f: getattr(status, f) for f in STATUS_FIELDS})
+        msg.rejected_inputs = status.rejected_inputs + self.rejected_inputs
         msg.header.stamp = stamp
         self.pub_status.publish(msg)
         self.answers += 1

@@ -35,21 +35,30 @@ def _range_for(field: str) -> tuple[float, float]:
                 (-math.inf, math.inf))
 
 
+#: rosidl field types holding floating-point numbers (scalars, arrays, sequences of them).
+_FLOAT_TYPES = ("double", "float")
+
+
+@functools.lru_cache(maxsize=None)
+def _checked_fields(msg_type: type) -> tuple[tuple[str, float, float], ...]:
+    """(field, low, high) of every floating-point field of a message type, once per type."""
+    out = []
+    for field, kind in msg_type.get_fields_and_field_types().items():
+        base = kind.split("[", 1)[0].removeprefix("sequence<").rstrip(">").split(",", 1)[0]
+        if base in _FLOAT_TYPES:
+            out.append((field, *_range_for(field)))
+    return tuple(out)
+
+
 def implausible(msg) -> str | None:
     """Why a state message cannot be a plant state (non-finite or out-of-range field), or None.
 
     Plain Python on purpose: it runs on every message, and numpy's per-call overhead on a few
-    scalars was a large share of a controller step.
+    scalars was a large share of a controller step; the float fields of a type are found once.
     """
-    for field in msg.get_fields_and_field_types():
+    for field, low, high in _checked_fields(type(msg)):
         value = getattr(msg, field)
-        if isinstance(value, float):
-            values = (value,)
-        elif isinstance(value, (list, tuple, np.ndarray)) and len(value) and isinstance(value[0], (float, np.floating)):
-            values = tuple(float(v) for v in value)
-        else:
-            continue
-        low, high = _range_for(field)
+        values = (value,) if isinstance(value, float) else tuple(float(v) for v in value)
         for v in values:
             if not math.isfinite(v):
                 return f"{field} = {list(values)} is not finite"

@@ -83,6 +83,7 @@ class PlantSimulator:
         self.clamp_count = 0
         self.last_clamped: tuple[str, ...] = ()
         self._outputs: dict[str, float] | None = None  # of the current state; None after a change
+        self._instant: tuple[float, np.ndarray] | None = None  # (t, disturbances(t)) last asked for
 
     # ---------------------------------------------------------------- properties / queries
     @property
@@ -111,8 +112,13 @@ class PlantSimulator:
         return tuple(state)  # type: ignore[return-value]
 
     def disturbances(self, t_s: float) -> np.ndarray:
-        """Disturbance vector at the instant ``t_s`` (``DISTURBANCE`` order)."""
-        return self._disturbances(t_s, None)
+        """Disturbance vector at the instant ``t_s`` (``DISTURBANCE`` order); a fresh array.
+
+        The last instant asked for is kept (the observation and the outputs of a step read it).
+        """
+        if self._instant is None or self._instant[0] != t_s:
+            self._instant = (t_s, self._disturbances(t_s, None))
+        return self._instant[1].copy()
 
     def step_disturbances(self, t_s: float) -> np.ndarray:
         """Disturbances held over the step [t_s, t_s + step_s] (midpoint / step averages)."""
@@ -228,7 +234,7 @@ class PlantSimulator:
         """
         self.scenario = validate_model(Scenario, {**self.scenario.model_dump(), **changes}, "request")
         self._events = sorted(self.scenario.door_events, key=lambda e: e.time_s)
-        self._outputs = None
+        self._outputs = self._instant = None
 
     def reset_state(self) -> None:
         """Back to the scenario's initial state; time goes on (a clock never runs backwards) and the

@@ -21,6 +21,7 @@ import sys
 import threading
 import time
 from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 from pathlib import Path
@@ -232,6 +233,9 @@ def run_in_process(plan: RunPlan, controller: str, stage: Path, progress) -> Non
         nodes = [ControllerNode(spec.name, context=context, parameter_overrides=overrides(spec))
                  for spec in controller_nodes(controller, plan.scenario_file, plan.vehicle_file, plan.tuning_file)]
         plant_spec = plant_node(controller, plan.scenario_file, plan.vehicle_file, with_recorder=True)
+        # One context, one DDS participant: the matches the plant counts involve no discovery
+        # to race, so no grace before step 0 (every reader's gate has already opened).
+        plant_spec = dataclasses.replace(plant_spec, parameters={**plant_spec.parameters, "startup_grace_s": 0.0})
         plant = PlantNode(context=context, parameter_overrides=overrides(plant_spec))
         executor = make_executor(context)
         for node in (recorder, *nodes, plant):
