@@ -15,6 +15,7 @@ import fcntl
 import os
 import random
 import tempfile
+from importlib import resources
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -76,12 +77,24 @@ def lease_domain_id(domain_id: int | None = None) -> DomainLease:
     raise RuntimeError(f"no free ROS domain id in {LEASED_DOMAIN_IDS.start}..{LEASED_DOMAIN_IDS.stop - 1}")
 
 
+#: Fast DDS's variable naming an XML file of default profiles (read when a participant is created).
+PROFILES_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
+
+
+def dds_profiles_file() -> str:
+    """The project's Fast DDS profile (``config/fastdds_profiles.xml``: 50 ms heartbeats, so the
+    acknowledgements a finishing node waits for come in milliseconds, not Fast DDS's 3 s)."""
+    return str(resources.files("ev_climate_ros").joinpath("config", "fastdds_profiles.xml"))
+
+
 def isolated_environ(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str]:
-    """Environment for a child process of a run: its domain id, localhost-only discovery."""
+    """Environment for a child process of a run: its domain id, localhost-only discovery, the
+    project's Fast DDS profile (unless the environment names its own)."""
     env = dict(os.environ if base is None else base)
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_LOCALHOST_ONLY", None)  # deprecated in Jazzy; conflicts with the range setting
+    env.setdefault(PROFILES_ENV, dds_profiles_file())
     return env
 
 
@@ -89,8 +102,9 @@ def isolated_environ(domain_id: int, base: dict[str, str] | None = None) -> dict
 def isolated_context() -> Iterator[Context]:
     """An initialised rclpy Context on a leased domain, localhost-only; shut down on exit."""
     lease = lease_domain_id()
-    # rmw reads the discovery range from the environment when the context is initialised.
+    # rmw reads the discovery range and the profile from the environment when the context is initialised.
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.setdefault(PROFILES_ENV, dds_profiles_file())
     context = Context()
     rclpy.init(context=context, domain_id=lease.domain_id)
     try:

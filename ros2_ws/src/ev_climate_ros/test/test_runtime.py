@@ -142,3 +142,20 @@ def test_readiness_gate_opens_after_the_timeout_without_readers() -> None:
     assert not gate.is_open()
     clock.now += 1e-3
     assert gate.is_open() and gate.matched_since is None
+
+
+def test_runs_get_the_project_dds_profile_unless_the_user_names_one() -> None:
+    """Child processes of a run read the project's Fast DDS profile (50 ms heartbeats); a
+    profile the user set in the environment is kept."""
+    import xml.etree.ElementTree as ET
+
+    from ev_climate_ros.isolation import PROFILES_ENV, dds_profiles_file
+
+    env = isolated_environ(150, base={})
+    assert env[PROFILES_ENV] == dds_profiles_file()
+    ns = {"p": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    writer = ET.parse(dds_profiles_file()).getroot().find("p:data_writer", ns)
+    assert writer.get("is_default_profile") == "true"
+    period = writer.find("p:times/p:heartbeatPeriod", ns)
+    assert (int(period.find("p:sec", ns).text), int(period.find("p:nanosec", ns).text)) == (0, 50_000_000)
+    assert isolated_environ(150, base={PROFILES_ENV: "/my/profiles.xml"})[PROFILES_ENV] == "/my/profiles.xml"

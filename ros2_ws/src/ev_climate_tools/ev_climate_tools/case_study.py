@@ -129,21 +129,28 @@ def run_multi_process(plan: RunPlan, controller: str, stage: Path, progress) -> 
 
     lease = lease_domain_id()
     env = isolated_environ(lease.domain_id)
-    logs = stage / "logs" / controller
-    logs.mkdir(parents=True, exist_ok=True)
-    custom = logs / "custom_data.yaml"
-    custom.write_text(yaml.safe_dump({**plan.custom_data, "controller": controller}))
-    recorder = Child(NodeSpec("recorder", "ev_climate_bag.recorder_node"),
-                     _recorder_args(stage / controller, custom), env, logs / "recorder.log")
-    controllers = [Child(spec, spec.ros_args(), env, logs / f"{spec.name}.log")
-                   for spec in controller_nodes(controller, plan.scenario_file, plan.vehicle_file, plan.tuning_file,
-                                                exit_when_done=True)]
-    plant_spec = plant_node(controller, plan.scenario_file, plan.vehicle_file, with_recorder=True, watched=True)
-    plant = Child(plant_spec, plant_spec.ros_args(), env, logs / "plant.log")
-    children = [plant, *controllers, recorder]
-    watcher = ClockWatcher(lease.domain_id)
+    started: list[Child] = []  # in start order; stopped the other way round (the plant first)
+    watcher = None
     try:
-        _supervise(plan, plant, children, watcher, progress, finishers=controllers)
+        watcher = ClockWatcher(lease.domain_id)  # before the nodes: it follows them from their start
+        logs = stage / "logs" / controller
+        logs.mkdir(parents=True, exist_ok=True)
+        custom = logs / "custom_data.yaml"
+        custom.write_text(yaml.safe_dump({**plan.custom_data, "controller": controller}))
+        recorder = Child(NodeSpec("recorder", "ev_climate_bag.recorder_node"),
+                         _recorder_args(stage / controller, custom), env, logs / "recorder.log")
+        started.append(recorder)
+        controllers = []
+        for spec in controller_nodes(controller, plan.scenario_file, plan.vehicle_file, plan.tuning_file,
+                                     exit_when_done=True):
+            controllers.append(Child(spec, spec.ros_args(), env, logs / f"{spec.name}.log"))
+            started.append(controllers[-1])
+        # Not watched: the run needs no readiness report, and waiting for one more participant's
+        # discovery delayed the first step by ~2.5 s in one run of three (measured).
+        plant_spec = plant_node(controller, plan.scenario_file, plan.vehicle_file, with_recorder=True)
+        plant = Child(plant_spec, plant_spec.ros_args(), env, logs / "plant.log")
+        started.append(plant)
+        _supervise(plan, plant, started[::-1], watcher, progress, finishers=controllers)
         # The controllers end on their own once they answered the final state and the recorder
         # acknowledged the answers (exit_when_done); only then is the recorder stopped.
         for child in controllers:
@@ -153,9 +160,10 @@ def run_multi_process(plan: RunPlan, controller: str, stage: Path, progress) -> 
         if recorder.stop() != 0:
             raise RunFailed(f"{controller}: the recorder failed while closing the bag: {recorder.tail()}")
     finally:
-        for child in children:
+        for child in reversed(started):
             child.stop()
-        watcher.close()
+        if watcher is not None:
+            watcher.close()
         lease.release()
 
 
