@@ -37,15 +37,23 @@ SERVICES = MappingProxyType({
     "pause": "/plant/pause", "reset": "/plant/reset",
 })
 
-STATE_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: History of the writers a recorder reads every step of [messages]. A reliable keep-last writer
+#: drops a sample a slow reader has not acknowledged once this many newer ones are written, and
+#: the lockstep graph does not wait for the recorder: this is how many steps the recorder may
+#: trail on a loaded machine without a gap in the bag (measured: at depth 50, two case-study runs
+#: side by side on 2 cores lost 667 of 2739 cabin states; the memory is a few hundred kB).
+RECORDED_HISTORY_DEPTH = 2000
+STATE_QOS = QoSProfile(depth=RECORDED_HISTORY_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                       history=HistoryPolicy.KEEP_LAST)
 # Late joiners (a controller or recorder started after a door opened) still get the door history.
 DOOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # The same latched history for the set point and the service events.
 EVENT_QOS = DOOR_QOS
-COMMAND_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
-# rclpy's default for a plain depth (reliable, keep last 10).
-CLOCK_QOS = QoSProfile(depth=10)
+COMMAND_QOS = QoSProfile(depth=RECORDED_HISTORY_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST)
+# Reliable, keep last (rclpy's default kind), as deep as the other recorded topics.
+CLOCK_QOS = QoSProfile(depth=RECORDED_HISTORY_DEPTH)
 DIAGNOSTICS_QOS = QoSProfile(depth=10)
 # Each node's readiness (a DiagnosticStatus on /diagnostics): the last one kept for late joiners.
 # A transient-local reader matches only these writers, not the plant's volatile counters.

@@ -33,6 +33,8 @@ from ev_climate_plant.physics.models import lumped_state
 from ev_climate_tools.metrics import CONTROLLERS
 
 HORIZONS = (10, 20, 40, 80)
+#: The paper's three controllers: the case-study command the bench times end to end.
+PAPER_CONTROLLERS = ("hierarchical", "single_layer", "rule_based")
 
 
 # ---------------------------------------------------------------------------- solver timing
@@ -280,7 +282,12 @@ def table(result: dict) -> str:
             lines.append(f"{c:<14} {v.get('multi_process', float('nan')):18.1f} "
                          f"{v.get('in_process', float('nan')):15.1f} "
                          f"{v.get('multi_process_single_executor', float('nan')):38.1f}")
-        lines.append(f"case study wall time (multi-process): {result['case_study_wall_s']:.1f} s")
+        lines.append(f"case study wall time (multi-process, runs one after another, no analysis): "
+                     f"{result['case_study_wall_s']:.1f} s")
+        if "case_study_command_s" in result:
+            c = result["case_study_command_s"]
+            lines.append(f"run-case-study --controllers {','.join(c['controllers'])} (--jobs {c['jobs']}, "
+                         f"analysis and figures included): {c['wall_s']:.1f} s")
         lines.append("peak RSS [MB]: " + ", ".join(f"{k} {v}" for k, v in
                                                    result["peak_rss_mb"].items()))
     if "ros_message_latency_us" in result:
@@ -310,8 +317,11 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_graph:
         from .bench_graph import graph_runs, ros_message_latency_us
 
+        from .bench_graph import case_study_command_s
+
         rtf, wall, rss = graph_runs(CONTROLLERS, log)
         result.update(real_time_factor=rtf, case_study_wall_s=wall, peak_rss_mb=rss)
+        result["case_study_command_s"] = case_study_command_s(PAPER_CONTROLLERS, log)
         result["ros_message_latency_us"] = ros_message_latency_us()
     print(table(result))
     if args.json:

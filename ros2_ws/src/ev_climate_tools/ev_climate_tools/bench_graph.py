@@ -111,6 +111,19 @@ def graph_runs(controllers: tuple[str, ...], log) -> tuple[dict, float, dict]:
     return rtf, total, rss
 
 
+def case_study_command_s(controllers: tuple[str, ...], log) -> dict:
+    """Wall time [s] of ``run-case-study --controllers ...`` with its defaults (runs side by side,
+    ``--jobs`` one per CPU; analysis, report and figures included), as a user runs it."""
+    from ev_climate_tools import case_study as cs
+
+    with tempfile.TemporaryDirectory() as tmp:
+        plan = cs.make_plan(cs.parse_args(["--out", str(Path(tmp) / "out"), "--controllers", ",".join(controllers)]))
+        log(f"run-case-study --controllers {','.join(controllers)} ...")
+        t0 = time.perf_counter()
+        cs.run_study(plan)
+        return {"controllers": list(controllers), "jobs": plan.jobs, "wall_s": time.perf_counter() - t0}
+
+
 def ros_message_latency_us(count: int = 2000) -> float:
     """Median publish -> callback latency [us] of a CabinState between two nodes."""
     from rclpy.executors import SingleThreadedExecutor

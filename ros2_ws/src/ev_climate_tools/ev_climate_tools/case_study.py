@@ -167,8 +167,12 @@ def run_multi_process(plan: RunPlan, controller: str, stage: Path, progress) -> 
         lease.release()
 
 
-#: Set to stop every run under way (Ctrl-C, or another run failed): each stops its nodes in order.
+#: Set to stop every run under way (Ctrl-C / SIGTERM, or another run failed): each run takes it
+#: at its next supervising round and stops its nodes in order. The signal handler only sets it
+#: while runs are under way (:data:`_RUNNING`): raised there, the KeyboardInterrupt could land
+#: inside a DDS call (pybind11 turns it into a RuntimeError: a traceback, not exit 130).
 _CANCEL = threading.Event()
+_RUNNING = threading.Event()
 
 
 def _supervise(plan: RunPlan, plant: Child, children: list[Child], watcher: ClockWatcher, progress,
@@ -256,6 +260,8 @@ def run_in_process(plan: RunPlan, controller: str, stage: Path, progress) -> Non
                                     clock=RosClock(clock_type=ClockType.STEADY_TIME))
         try:
             while not (plant.finished and all(n.finished for n in nodes) and _recorded_all(recorder, plant, nodes)):
+                if _CANCEL.is_set():
+                    raise KeyboardInterrupt
                 tick[0] = Future()
                 executor.spin_until_future_complete(tick[0], timeout_sec=1.0)
                 progress(plant.sim.t_s)
@@ -332,11 +338,17 @@ def run_study(plan: RunPlan) -> dict:
         completed.append(controller)
 
     try:
-        if plan.jobs == 1:
-            for controller in plan.controllers:
-                run_one(controller, 0)
-        else:
-            _run_side_by_side(plan, run_one)
+        _RUNNING.set()
+        try:
+            if plan.jobs == 1:
+                for controller in plan.controllers:
+                    run_one(controller, 0)
+            else:
+                _run_side_by_side(plan, run_one)
+        finally:
+            _RUNNING.clear()
+        if _CANCEL.is_set():  # a signal after the last run's last round
+            raise KeyboardInterrupt
         metrics = _analyse(plan, stage)
     except KeyboardInterrupt:
         _keep_bags_after_interrupt(stage, plan, completed)
@@ -355,23 +367,20 @@ def _run_side_by_side(plan: RunPlan, run_one) -> None:
     raised here; nothing is left running.
     """
     _CANCEL.clear()
-    try:
-        with ThreadPoolExecutor(plan.jobs, thread_name_prefix="run") as pool:
-            futures = [pool.submit(run_one, c, i) for i, c in enumerate(plan.controllers)]
-            try:
-                while True:  # short waits: the main thread must stay free to take Ctrl-C
-                    done, pending = wait(futures, timeout=0.2, return_when=FIRST_EXCEPTION)
-                    if not pending or any(f.exception() is not None for f in done):
-                        break
-            except KeyboardInterrupt:
-                _CANCEL.set()
-                wait(futures)
-                raise
-            _CANCEL.set()  # a failure stops the others; a no-op when all are done
-            wait(futures)
-    finally:
+    with ThreadPoolExecutor(plan.jobs, thread_name_prefix="run") as pool:
+        futures = [pool.submit(run_one, c, i) for i, c in enumerate(plan.controllers)]
+        while True:  # short waits: a signal (which only sets _CANCEL) is seen within 0.2 s
+            done, pending = wait(futures, timeout=0.2, return_when=FIRST_EXCEPTION)
+            if not pending or _CANCEL.is_set() or any(f.exception() is not None for f in done):
+                break
+        signalled = _CANCEL.is_set()
+        _CANCEL.set()  # a failure stops the others; a no-op when all are done
+        wait(futures)
+    if not signalled:
         _CANCEL.clear()
     errors = [f.exception() for f in futures if f.exception() is not None]
+    if signalled:
+        raise KeyboardInterrupt
     if errors:  # the failure itself, not the interruptions it caused
         raise next((e for e in errors if not isinstance(e, KeyboardInterrupt)), errors[0])
 
@@ -392,7 +401,9 @@ def _summary(metrics: dict) -> str:
 
 
 def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
+    _CANCEL.set()
+    if not _RUNNING.is_set():  # set-up or analysis: plain Python, stop right here
+        raise KeyboardInterrupt
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -402,6 +413,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"run-case-study: {exc}", file=sys.stderr)
         return 2
     signal.signal(signal.SIGTERM, _interrupt)  # a SIGTERM stops as cleanly as Ctrl-C
+    signal.signal(signal.SIGINT, _interrupt)
     started = time.monotonic()
     try:
         metrics = run_study(plan)

@@ -16,6 +16,7 @@ import dataclasses
 import signal
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -167,6 +168,8 @@ class Graph:
         names = [c.name for c in self.children]
         all_ready = False
         while True:
+            if STOP.is_set():  # a signal, taken here (not inside a DDS call)
+                raise KeyboardInterrupt
             self.watcher.spin(0.05)
             for child in self.children:
                 code = child.poll()
@@ -192,14 +195,26 @@ class Graph:
                 return "duration"
 
     def _report_ready(self, names: list[str], started: float) -> None:
-        """Print the readiness line once every node's status has been taken (a finished plant
-        waited for the watcher's acknowledgement, so its status is already here: a bounded drain)."""
+        """Print the readiness line once every node's status has been taken (a bounded drain of
+        what was delivered). A node that already ended with 0 (the finished plant, a controller
+        that answered the final state) was ready, also if the watcher never matched its status
+        writer before it ended (a short run): it is reported as ended normally."""
+        def known(name: str) -> bool:
+            return name in self.watcher.ready or self._ended_normally(name)
+
         deadline = time.monotonic() + READY_DRAIN_S
         while not all(n in self.watcher.ready for n in names) and time.monotonic() < deadline:
             self.watcher.spin(0.05)
-        if all(n in self.watcher.ready for n in names):
+            if all(known(n) for n in names):
+                break
+        if all(known(n) for n in names):
             print(f"{PROG}: all {len(names)} nodes ready after {time.monotonic() - started:.1f} s: "
-                  + "; ".join(f"{n}: {self.watcher.ready[n]}" for n in names), flush=True)
+                  + "; ".join(f"{n}: {self.watcher.ready.get(n, 'ended normally (status not seen)')}"
+                              for n in names), flush=True)
+
+    def _ended_normally(self, name: str) -> bool:
+        child = next(c for c in self.children if c.name == name)
+        return child.poll() == 0
 
     @property
     def finishers(self) -> set[str]:
@@ -222,8 +237,14 @@ class Graph:
         return codes
 
 
+#: Set by SIGINT / SIGTERM; the supervising loop stops the graph at its next round. Raising from
+#: the handler could land inside a DDS call of the watcher (pybind11 then turns it into a
+#: RuntimeError and the launcher exits 1 with a traceback instead of 130: seen under load).
+STOP = threading.Event()
+
+
 def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
+    STOP.set()
 
 
 def run(plan: LaunchPlan) -> int:
@@ -239,7 +260,9 @@ def run(plan: LaunchPlan) -> int:
     log_dir.mkdir(parents=True, exist_ok=True)
     print(f"{PROG}: DDS domain {lease.domain_id} (leased, localhost-only; join it with ROS_DOMAIN_ID={lease.domain_id}); "
           f"node logs in {log_dir}", flush=True)
+    STOP.clear()
     signal.signal(signal.SIGTERM, _interrupt)
+    signal.signal(signal.SIGINT, _interrupt)
     graph = Graph(plan, lease.domain_id, log_dir)
     try:
         graph.start()
