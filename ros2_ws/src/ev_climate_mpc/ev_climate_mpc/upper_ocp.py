@@ -47,6 +47,10 @@ SOFT_STATES = ("t_cab", "t_bat")
 #: moves by a few tenths of a percent with the QP's inexactness). ``robust`` 1e-5: accurate
 #: to 1e-4 at one iteration (~60 us) more than the loosest setting. LQ Riccati: Cholesky was
 #: ~10 % faster on the upper QPs but failed on 9 of 43 lower ones at 1e-6.
+#: Re-measured after the QP reformulation of issue 15 (90 bench QPs, blocks of 4): ``robust``
+#: 0.72 / 1.04 ms median / max, ``speed`` 0.68 / 0.92 ms at the same accuracy (1.2e-5), but in
+#: the case-study closed loop ``speed`` failed 2 of 274 QPs (1 of 274 at +5 degC; ``robust``
+#: none at -15, -7, 0, +5 degC): ``robust`` stays.
 UPPER_SOLVER = SolverOptions(hpipm_mode="robust", qp_tol=1e-5, ric_alg="lq")
 
 
