@@ -10,6 +10,7 @@ from pydantic import Field
 from ev_climate_plant.layouts import INPUT, STATE
 from ev_climate_plant.limits import nominal_airflow
 from ev_climate_plant.observation import Observation
+from ev_climate_plant.simulator import start_observation
 from ev_climate_ros.status import FIXED, LayerStatus
 
 from .fallback import ConstantTarget
@@ -57,6 +58,8 @@ class LowerLayer:
         self.set_c = float(scenario.setpoints.cabin_c)
         self.core = PlanLayer(controller, "lower", self.ocp.solve_obs, ConstantTarget(self.nominal),
                               pr.period_s, self.ocp.u_lb, self.ocp.u_ub, self.ocp.du_max, self.ocp.total)
+        start = start_observation(vehicle, scenario)
+        self.core.warm_up(start, self.applied(start), self.ocp.ocp.reset)
         self.mode = "idle"  # idle | active | returning
         self._closed_t: Optional[float] = None
         self._in_band_since: Optional[float] = None

@@ -40,6 +40,15 @@ class PlanLayer:
         self.rejected = 0
         self.last: Optional[SolveResult] = None
 
+    def warm_up(self, obs: Observation, u_prev: np.ndarray, reset: Callable[[], None]) -> None:
+        """One throwaway solve at construction, then ``reset`` (forget its warm start): the
+        solver's workspace and code are touched once before the first real period, whose solve
+        otherwise took twice as long (measured: 2.1 ms against <= 1.2 ms for the upper layer).
+        Nothing of it is kept: the counters and the plan stay as they were, HPIPM reads no
+        previous solution (no warm start) and the compiled function has no state."""
+        self.solve(obs, u_prev)
+        reset()
+
     def due(self, t_s: float) -> bool:
         """Whether a new period starts at ``t_s`` [s]."""
         return t_s >= self.next_solve_t - 1e-9

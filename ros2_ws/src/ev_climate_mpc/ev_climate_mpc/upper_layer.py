@@ -7,6 +7,7 @@ import numpy as np
 
 from ev_climate_plant.layouts import INPUT
 from ev_climate_plant.observation import Observation
+from ev_climate_plant.simulator import start_observation
 from ev_climate_ros.status import LayerStatus
 
 from .ocp.spec import SolverOptions
@@ -33,6 +34,8 @@ class UpperLayer:
         self.core = PlanLayer(controller, "upper", self.ocp.solve_obs,
                               CoolantRule(rule or RuleParams()), pr.period_s,
                               self.ocp.u_lb, self.ocp.u_ub, du, None)
+        start = start_observation(vehicle, scenario)
+        self.core.warm_up(start, self.applied(start), self.ocp.ocp.reset)
 
     @staticmethod
     def applied(obs: Observation) -> np.ndarray:

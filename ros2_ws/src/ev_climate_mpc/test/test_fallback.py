@@ -96,3 +96,20 @@ def test_status_publishes_the_solve_it_reports(vehicle, scenario):
     layer.update(PlantSimulator(vehicle, scenario).observation(), np.zeros(1))
     st = layer.status(True)
     assert (st.solver_status, st.max_slack, st.constraint_violation, st.cost) == ("rti_step", 0.3, 0.04, 3.5)
+
+
+def test_warm_up_solve_leaves_nothing_behind(vehicle, scenario):
+    """The throwaway solve at construction keeps no counter, plan or warm start: the layers'
+    first real solves equal those of OCPs built without it, to the bit."""
+    from ev_climate_mpc.lower_layer import LowerLayer
+    from ev_climate_mpc.lower_ocp import LowerOcp
+    from ev_climate_mpc.upper_ocp import UpperOcp
+
+    obs = dataclasses.replace(PlantSimulator(vehicle, scenario).observation(), door_open=(False, False, False, True))
+    for layer, bare in ((UpperLayer(vehicle, scenario), UpperOcp(vehicle, scenario)),
+                        (LowerLayer(vehicle, scenario), LowerOcp(vehicle, scenario))):
+        assert layer.core.solve_count == 0 and layer.core.last is None and layer.ocp.ocp._guess is None
+        u = layer.applied(obs)
+        for _ in range(3):  # the warm starts that follow are the same too
+            a, b = layer.ocp.solve_obs(obs, u), bare.solve_obs(obs, u)
+            assert a.ok and np.array_equal(a.u_plan, b.u_plan) and np.array_equal(a.x_plan, b.x_plan)

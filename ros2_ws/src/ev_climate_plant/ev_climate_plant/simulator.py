@@ -54,6 +54,15 @@ def initial_state(scenario: Scenario) -> np.ndarray:
     return x
 
 
+def start_observation(vehicle: VehicleParams, scenario: Scenario) -> Observation:
+    """A plausible observation of the scenario's start (initial state, standstill, doors shut,
+    no coolant flow, the nominal air split) without building a simulator [SI units, degC]."""
+    return Observation(t_s=0.0, x=initial_state(scenario), ambient_c=float(scenario.ambient_temperature_c),
+                       speed_m_s=0.0, traction_power_w=0.0, door_open=(False,) * N_SECTIONS,
+                       occupants=tuple(scenario.occupants),
+                       u_applied=np.array([0.0, 0.0, *nominal_airflow(vehicle, scenario)], dtype=float))
+
+
 def _overlap(t0: float, t1: float, a: float, b: float) -> float:
     """Fraction of [t0, t1] inside [a, b) [-]."""
     return max(0.0, min(t1, b) - max(t0, a)) / (t1 - t0)
