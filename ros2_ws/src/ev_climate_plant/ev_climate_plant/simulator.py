@@ -54,13 +54,18 @@ def initial_state(scenario: Scenario) -> np.ndarray:
     return x
 
 
+def nominal_input(vehicle: VehicleParams, scenario: Scenario, m_b: float, m_c: float) -> np.ndarray:
+    """Input with the given coolant split and the scenario's fixed air distribution [kg/s]."""
+    return np.array([m_b, m_c, *nominal_airflow(vehicle, scenario)], dtype=float)
+
+
 def start_observation(vehicle: VehicleParams, scenario: Scenario) -> Observation:
     """A plausible observation of the scenario's start (initial state, standstill, doors shut,
     no coolant flow, the nominal air split) without building a simulator [SI units, degC]."""
     return Observation(t_s=0.0, x=initial_state(scenario), ambient_c=float(scenario.ambient_temperature_c),
                        speed_m_s=0.0, traction_power_w=0.0, door_open=(False,) * N_SECTIONS,
                        occupants=tuple(scenario.occupants),
-                       u_applied=np.array([0.0, 0.0, *nominal_airflow(vehicle, scenario)], dtype=float))
+                       u_applied=nominal_input(vehicle, scenario, 0.0, 0.0))
 
 
 def _overlap(t0: float, t1: float, a: float, b: float) -> float:
@@ -102,7 +107,7 @@ class PlantSimulator:
 
     def nominal_input(self, m_b: float, m_c: float) -> np.ndarray:
         """Input with the given coolant split and the scenario's fixed air distribution [kg/s]."""
-        return np.array([m_b, m_c, *nominal_airflow(self.vehicle, self.scenario)], dtype=float)
+        return nominal_input(self.vehicle, self.scenario, m_b, m_c)
 
     def occupants_at(self, t_s: float) -> tuple[int, int, int, int]:
         """Persons per section at ``t_s``: the initial ones plus everyone who boarded before."""

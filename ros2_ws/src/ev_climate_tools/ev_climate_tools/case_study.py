@@ -18,13 +18,13 @@ import os
 import shutil
 import signal
 import sys
+import dataclasses
 import threading
 import time
 from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
-import dataclasses
 from dataclasses import dataclass
-from typing import Any
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -338,6 +338,7 @@ def run_study(plan: RunPlan) -> dict:
         completed.append(controller)
 
     try:
+        _CANCEL.clear()  # a signal from here on is taken by the runs at their next round
         _RUNNING.set()
         try:
             if plan.jobs == 1:
@@ -366,7 +367,6 @@ def _run_side_by_side(plan: RunPlan, run_one) -> None:
     The first failure or a Ctrl-C stops the runs under way (each closes its bag) before it is
     raised here; nothing is left running.
     """
-    _CANCEL.clear()
     with ThreadPoolExecutor(plan.jobs, thread_name_prefix="run") as pool:
         futures = [pool.submit(run_one, c, i) for i, c in enumerate(plan.controllers)]
         while True:  # short waits: a signal (which only sets _CANCEL) is seen within 0.2 s

@@ -203,10 +203,8 @@ class Graph:
             return name in self.watcher.ready or self._ended_normally(name)
 
         deadline = time.monotonic() + READY_DRAIN_S
-        while not all(n in self.watcher.ready for n in names) and time.monotonic() < deadline:
+        while not all(known(n) for n in names) and time.monotonic() < deadline:
             self.watcher.spin(0.05)
-            if all(known(n) for n in names):
-                break
         if all(known(n) for n in names):
             print(f"{PROG}: all {len(names)} nodes ready after {time.monotonic() - started:.1f} s: "
                   + "; ".join(f"{n}: {self.watcher.ready.get(n, 'ended normally (status not seen)')}"
