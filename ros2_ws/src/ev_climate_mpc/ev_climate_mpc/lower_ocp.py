@@ -31,6 +31,7 @@ from ev_climate_plant.physics.models import SectionModel, section_state
 from ev_climate_plant.validation import Expected
 
 from .ocp import make_ocp
+from .ocp.pool import OCP_POOL, build_key
 from .ocp.spec import OcpSpec, SolveResult, SolverOptions
 from .parameters import (
     HORIZON_EXPECTED, MAX_HORIZON_STEPS, MIN_PERIOD_S, Parameters, non_negative_items, preview_within_limit,
@@ -131,6 +132,9 @@ def lower_stage_residual(alpha: Sequence[float], beta: float, total: float):
 class LowerOcp:
     """The lower-layer OCP on the section model f_open of ``ev_climate_plant.physics.models``."""
 
+    #: Length of the stage cost's parameter vector (:meth:`cost_params`) [-].
+    n_cost_params = 1
+
     def __init__(self, vehicle: Any, scenario: Any, params: LowerParams | None = None,
                  options: SolverOptions | None = None) -> None:
         self.vehicle, self.scenario = vehicle, scenario
@@ -141,14 +145,33 @@ class LowerOcp:
         self.u_lb, self.u_ub = section_airflow_limits(vehicle, scenario)
         self.du_max = airflow_rate_limit(vehicle, scenario) * pr.period_s
         du = self.du_max
-        step = SectionModel(vehicle).step_function(pr.period_s, pr.substeps)
-        spec = OcpSpec(step=step, horizon=pr.horizon,
-                       stage_residual=lower_stage_residual(pr.alpha, pr.beta, self.total),
-                       n_cost_params=1, soft_idx=tuple(SECTION_STATE.indices(SECTION_STATE.groups["sections"])),
-                       u_lb=self.u_lb, u_ub=self.u_ub, du_lb=-du, du_ub=du, slack_l1=pr.slack_l1, slack_l2=pr.slack_l2,
-                       input_sum=True, fixed_input_sum=True, soft_upper=False)
-        self.ocp = make_ocp(spec, options or LOWER_SOLVER)
+        options = options or LOWER_SOLVER
+
+        def build():
+            step = SectionModel(vehicle).step_function(pr.period_s, pr.substeps)
+            spec = OcpSpec(step=step, horizon=pr.horizon,
+                           stage_residual=self.stage_residual(), n_cost_params=self.n_cost_params,
+                           soft_idx=tuple(SECTION_STATE.indices(SECTION_STATE.groups["sections"])),
+                           u_lb=self.u_lb, u_ub=self.u_ub, du_lb=-du, du_ub=du, slack_l1=pr.slack_l1,
+                           slack_l2=pr.slack_l2, input_sum=True, fixed_input_sum=True, soft_upper=False)
+            return make_ocp(spec, options)
+        # Built from the vehicle, the tuning, the options and the scenario's flow bounds and total.
+        key = build_key(type(self).__name__, vehicle, pr, options, self.u_lb, self.u_ub, du, self.total,
+                        self.extra_build_inputs())
+        self.ocp = OCP_POOL.acquire(key, build, self)
         self.ocp.set_input_sum_bounds(self.total, self.total)
+
+    def extra_build_inputs(self) -> tuple:
+        """What else the build reads (a subclass's residual constants): part of the pool's key."""
+        return ()
+
+    def stage_residual(self):
+        """The stage residual of eq. (5) (a subclass's cost: the comfort controller's)."""
+        return lower_stage_residual(self.params.alpha, self.params.beta, self.total)
+
+    def cost_params(self) -> list[float]:
+        """The stage cost's parameters at this solve: [T_set,c] [degC]."""
+        return [self.scenario.setpoints.cabin_c]
 
     def solve_obs(self, obs: Observation, u_prev: np.ndarray) -> SolveResult:
         """Solve from an observation; ``u_prev`` = last applied airflows [kg/s]."""
@@ -159,6 +182,6 @@ class LowerOcp:
         """Solve from x_L ``x0`` with disturbances ``d`` held over the horizon."""
         pr = self.params
         u_prev = np.clip(np.asarray(u_prev, float), self.u_lb, self.u_ub)
-        p = self.ocp.params(x0, u_prev, d, [self.scenario.setpoints.cabin_c],
+        p = self.ocp.params(x0, u_prev, d, self.cost_params(),
                             np.full(N_SECTIONS, pr.t_min_c), np.full(N_SECTIONS, NO_UPPER_BOUND_C))
         return self.ocp.solve(p, x0, u_prev)

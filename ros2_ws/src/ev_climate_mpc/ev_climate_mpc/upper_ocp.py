@@ -32,6 +32,7 @@ from ev_climate_plant.physics.models import LumpedModel, lumped_state
 from ev_climate_plant.validation import Expected
 
 from .ocp import make_ocp
+from .ocp.pool import OCP_POOL, build_key
 from .ocp.spec import OcpSpec, SolveResult, SolverOptions
 from .parameters import HORIZON_EXPECTED, MAX_HORIZON_STEPS, MIN_PERIOD_S, Parameters, not_below, preview_within_limit
 
@@ -140,14 +141,19 @@ class UpperOcp:
         self.u_lb, self.u_ub, self.pump_max = coolant_bounds(vehicle)
         u_range = np.maximum(self.u_ub - self.u_lb, 1e-9)
         du = pr.du_max_frac * u_range
-        substeps = max(1, math.ceil(pr.period_s / pr.max_substep_s))
-        step = LumpedModel(vehicle).step_function(pr.period_s, substeps)
-        spec = OcpSpec(step=step, horizon=pr.horizon,
-                       stage_residual=upper_stage_residual(pr.alpha, pr.rho, u_range),
-                       n_cost_params=2, soft_idx=tuple(LUMPED_STATE.indices(SOFT_STATES)),
-                       u_lb=self.u_lb, u_ub=self.u_ub, du_lb=-du, du_ub=du, slack_l1=pr.slack_l1,
-                       slack_l2=pr.slack_l2, input_sum=True)
-        self.ocp = make_ocp(spec, options or UPPER_SOLVER)
+        options = options or UPPER_SOLVER
+
+        def build():
+            substeps = max(1, math.ceil(pr.period_s / pr.max_substep_s))
+            step = LumpedModel(vehicle).step_function(pr.period_s, substeps)
+            spec = OcpSpec(step=step, horizon=pr.horizon,
+                           stage_residual=upper_stage_residual(pr.alpha, pr.rho, u_range),
+                           n_cost_params=2, soft_idx=tuple(LUMPED_STATE.indices(SOFT_STATES)),
+                           u_lb=self.u_lb, u_ub=self.u_ub, du_lb=-du, du_ub=du, slack_l1=pr.slack_l1,
+                           slack_l2=pr.slack_l2, input_sum=True)
+            return make_ocp(spec, options)
+        # Built from the vehicle, the tuning and the options only (the scenario is data of each solve).
+        self.ocp = OCP_POOL.acquire(build_key(type(self).__name__, vehicle, pr, options), build, self)
         self.ocp.set_input_sum_bounds(0.0, self.pump_max)
 
     def solve_obs(self, obs: Observation, u_prev: np.ndarray) -> SolveResult:

@@ -1,6 +1,7 @@
 """Fixtures of the ev_climate_mpc tests (helpers live in mpc_scenarios.py)."""
 from __future__ import annotations
 
+import gc
 import sys
 from pathlib import Path
 
@@ -10,6 +11,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from ev_climate_plant.loading import load_vehicle_params  # noqa: E402
+from ev_climate_mpc.ocp.pool import OCP_POOL  # noqa: E402
 from mpc_scenarios import FAST, short_scenario  # noqa: E402
 
 
@@ -29,3 +31,14 @@ def runs(vehicle, scenario):
     from ev_climate_mpc.closed_loop import run_closed_loop
     from ev_climate_mpc.registry import CONTROLLER_LAYERS
     return {name: run_closed_loop(name, vehicle, scenario, **FAST) for name in CONTROLLER_LAYERS}
+
+
+@pytest.fixture
+def fresh_ocp_builds():
+    """For builds under a changed build environment (patched libraries or compilers): take no
+    built OCP from the process's pool and leave none in it."""
+    gc.collect()
+    OCP_POOL.clear()
+    yield
+    gc.collect()
+    OCP_POOL.clear()

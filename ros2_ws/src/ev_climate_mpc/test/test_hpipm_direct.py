@@ -119,7 +119,7 @@ def test_one_sided_soft_bound_is_masked_not_a_big_number():
         assert abs(qp.objective - 1.875) < 1e-6
 
 
-def test_missing_symbol_keeps_the_conic_path(monkeypatch, vehicle, scenario):
+def test_missing_symbol_keeps_the_conic_path(monkeypatch, vehicle, scenario, fresh_ocp_builds):
     monkeypatch.setattr(hpipm_direct, "_LIB", None)
     monkeypatch.setattr(hpipm_direct, "REQUIRED_SYMBOLS",
                         hpipm_direct.REQUIRED_SYMBOLS + ("d_ocp_qp_no_such_symbol",))

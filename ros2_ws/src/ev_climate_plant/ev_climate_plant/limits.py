@@ -91,9 +91,13 @@ def project_inputs(u: np.ndarray, lb: np.ndarray, ub: np.ndarray,
         return np.clip(u, lb, ub)
     total = float(np.clip(total, np.sum(lb), np.sum(ub)))
     lo, hi = float(np.min(lb - u)), float(np.max(ub - u))
+    # The 60 halvings on Python floats: a handful of inputs, where numpy's per-call overhead was
+    # most of a controller's step; the same IEEE operations in the same order (numpy sums fewer
+    # than eight numbers left to right), so the same result to the last bit.
+    items = list(zip(u.tolist(), np.broadcast_to(lb, u.shape).tolist(), np.broadcast_to(ub, u.shape).tolist()))
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        if np.sum(np.clip(u + mid, lb, ub)) < total:
+        if sum(min(max(a + mid, low), high) for a, low, high in items) < total:
             lo = mid
         else:
             hi = mid

@@ -23,7 +23,7 @@ from .drive_cycle import DriveCycle, load_drive_cycle
 from .layouts import DISTURBANCE, ENERGY, INPUT, MEASUREMENT, N_SECTIONS, OUTPUT, STATE
 from .limits import clamp_input, nominal_airflow, solar_heat_w
 from .observation import Measurements, Observation
-from .physics.models import PlantModel, stored_energy
+from .physics.models import shared_plant_model, stored_energy
 from .physics.vehicle import traction_power
 from .scenario import Scenario, resolved_initial_state
 from .sensors import SENSED, SensorModel
@@ -90,7 +90,10 @@ class PlantSimulator:
         self.nominal_vehicle = vehicle
         self.vehicle = plant_vehicle(vehicle, scenario.plant)
         self.scenario = scenario
-        self.model = PlantModel(self.vehicle)
+        # Shared by every simulator of this process whose vehicle differs only in the declared
+        # uncertain parameters: their values are data (theta), not a new build.
+        self.model = shared_plant_model(self.vehicle)
+        self._theta = self.model.theta(self.vehicle)
         self.cycle: DriveCycle = load_drive_cycle(scenario.drive_cycle.name, scenario.drive_cycle.file)
         self.step_s = float(scenario.step_s)
         self.substeps = max(1, math.ceil(self.step_s / scenario.substep_s - 1e-9))
@@ -214,7 +217,7 @@ class PlantSimulator:
         Evaluated once per state (every plant message of a step reads them), a fresh dict each call.
         """
         if self._outputs is None:
-            y = np.asarray(self.model.outputs(self.x, self.u, self.disturbances(self.t_s))).ravel()
+            y = np.asarray(self.model.outputs(self.x, self.u, self.disturbances(self.t_s), self._theta)).ravel()
             self._outputs = OUTPUT.as_dict(y)
         return dict(self._outputs)
 
@@ -254,7 +257,7 @@ class PlantSimulator:
         self._outputs = None
         t0 = self.t_s
         d = self.step_disturbances(t0)
-        x_next, de = self._step(self.x, c, d)
+        x_next, de = self._step(self.x, c, d, self._theta)
         self.x = np.asarray(x_next, dtype=float).ravel()
         self.sensors.update(self.x)
         for n, v in zip(ENERGY.names, np.asarray(de).ravel()):

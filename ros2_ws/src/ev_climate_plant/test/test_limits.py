@@ -107,3 +107,26 @@ def test_in_mild_weather_the_split_falls_back_to_the_pure_heat_loss_shares():
     empty = Scenario.model_validate({**data, "occupants": [0, 0, 0, 0], "solar_flux_w_m2": 0.0})
     np.testing.assert_allclose(equal_temperature_split(vehicle, mild),
                                equal_temperature_split(vehicle, empty), atol=1e-9)
+
+
+def test_projection_is_the_numpy_bisection_to_the_last_bit() -> None:
+    """The projection's float loop computes exactly what the same bisection on numpy arrays does."""
+    def numpy_bisection(u, lb, ub, total):
+        total = float(np.clip(total, np.sum(lb), np.sum(ub)))
+        lo, hi = float(np.min(lb - u)), float(np.max(ub - u))
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if np.sum(np.clip(u + mid, lb, ub)) < total:
+                lo = mid
+            else:
+                hi = mid
+        return np.clip(u + 0.5 * (lo + hi), lb, ub)
+
+    rng = np.random.default_rng(7)
+    for n in (2, 4):
+        for _ in range(2000):
+            lb = rng.uniform(0.0, 0.02, n)
+            ub = lb + rng.uniform(0.0, 0.05, n)
+            u = rng.uniform(-0.05, 0.1, n)
+            total = rng.uniform(0.0, 0.2)
+            np.testing.assert_array_equal(project_inputs(u, lb, ub, total), numpy_bisection(u, lb, ub, total))

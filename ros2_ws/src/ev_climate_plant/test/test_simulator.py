@@ -8,7 +8,7 @@ from ev_climate_plant.drive_cycle import load_drive_cycle
 from ev_climate_plant.layouts import DISTURBANCE, INPUT, STATE
 from ev_climate_plant.loading import load_scenario, load_vehicle_params
 from ev_climate_plant.observation import Observation
-from ev_climate_plant.physics.models import PlantModel
+from ev_climate_plant.physics.models import SHARED_PARAMETERS, PlantModel, clear_shared_plant_models
 from ev_climate_plant.scenario import Scenario
 from ev_climate_plant.simulator import PlantSimulator
 
@@ -74,14 +74,47 @@ def test_case_study_door_opens_during_a_stop():
 
 
 # ------------------------------------------------------------------------------ case study
-def test_step_function_is_built_once_per_run(monkeypatch):
-    """What makes a run fast (no wall-clock threshold): the RK4 CasADi function is built once, not per step."""
+def test_plant_is_built_once_per_process_and_its_parameters_are_data(monkeypatch):
+    """What makes runs fast (no wall-clock threshold): the RK4 CasADi function is built once, not
+    per step, and not again for a later run whose plant differs only in uncertain parameters."""
     builds = []
-    original = PlantModel.energy_step_function
-    monkeypatch.setattr(PlantModel, "energy_step_function",
+    original = PlantModel._build_energy_step
+    monkeypatch.setattr(PlantModel, "_build_energy_step",
                         lambda self, *a, **k: builds.append(a) or original(self, *a, **k))
+    clear_shared_plant_models()
     sim, xs = run(scenario(duration_s=20.0, door_events=[]))
     assert len(xs) == 21 and builds == [(CASE.step_s, sim.substeps)]
+    other = scenario(duration_s=20.0, door_events=[], plant={"door_flow_factor": 0.3, "interior_ua_w_k": 250.0})
+    sim2, xs2 = run(other)
+    assert len(builds) == 1 and sim2.model is sim.model
+    assert not np.array_equal(sim2.model.theta(sim2.vehicle), sim.model.theta(sim.vehicle))
+    # A field outside the shared parameters is a constant of the build: its own model.
+    sim3, _ = run(scenario(duration_s=20.0, door_events=[], plant={"body_mass_kg": 200.0}))
+    assert len(builds) == 2 and sim3.model is not sim.model
+
+
+def test_shared_parametric_plant_matches_a_plant_of_constants():
+    """The parameters-as-data model computes what a model with those values as constants does
+    (to round-off), for a vehicle away from the defaults, doors open and spilling."""
+    v = load_vehicle_params().model_copy(update={"door_flow_factor": 0.7, "door_spill_side": 0.45,
+                                                 "exchange_front_back_kg_s": 0.03, "interior_ua_w_k": 450.0,
+                                                 "cabin_air_mass_kg": 3.4, "hp_carnot_efficiency": 0.41})
+    shared, constants = PlantModel(v, SHARED_PARAMETERS), PlantModel(v)
+    sim = PlantSimulator(v, CASE)
+    rng = np.random.default_rng(1)
+    for k in range(20):
+        x = sim.x + rng.normal(0.0, 3.0, sim.x.shape)
+        x[STATE.index("soc")] = 0.6
+        d = sim.disturbances(float(k))
+        d[DISTURBANCE.slice("door_open")] = rng.integers(0, 2, 4)
+        d[DISTURBANCE.slice("door_spill")] = rng.integers(0, 2, 4)
+        u = sim.nominal_input(0.05, 0.1)
+        a = constants.energy_step_function(1.0, 10)(x, u, d)
+        b = shared.energy_step_function(1.0, 10)(x, u, d, shared.theta(v))
+        for got, want in zip(b, a):
+            np.testing.assert_allclose(np.asarray(got), np.asarray(want), rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(np.asarray(shared.outputs(x, u, d, shared.theta(v))),
+                                   np.asarray(constants.outputs(x, u, d)), rtol=1e-12, atol=1e-9)
 
 
 def test_case_study_closes_energy_balance(case_run):
@@ -234,7 +267,7 @@ def test_outputs_are_evaluated_once_per_state_and_follow_every_change(monkeypatc
     monkeypatch.setattr(sim.model, "outputs", lambda *a: calls.append(1) or evaluate(*a))
 
     def fresh() -> dict:
-        y = np.asarray(evaluate(sim.x, sim.u, sim.disturbances(sim.t_s))).ravel()
+        y = np.asarray(evaluate(sim.x, sim.u, sim.disturbances(sim.t_s), sim.model.theta(sim.vehicle))).ravel()
         return dict(zip(sim.outputs().keys(), y))
 
     assert sim.outputs() == sim.outputs() == fresh() and len(calls) == 1

@@ -25,6 +25,8 @@ class OcpBase:
         self.backend = "SX virtual machine"
         self._guess: Optional[np.ndarray] = None
         self._sum_rows: list[int] | np.ndarray = []
+        #: Whether another run may take this OCP once its owner is done (no failed solve yet).
+        self.reusable = True
 
     def params(self, x0, u_prev, d, cost_params, soft_lo, soft_hi) -> np.ndarray:
         """Pack the parameter vector (order in :mod:`ev_climate_mpc.ocp.spec`)."""
@@ -57,6 +59,7 @@ class OcpBase:
 
     def _failed(self, status: str, elapsed: float) -> SolveResult:
         self._guess = None
+        self.reusable = False
         n = self.spec.horizon
         return SolveResult(ok=False, status=status, iterations=0, solve_time_s=elapsed,
                            cost=float("nan"), constraint_violation=float("inf"),

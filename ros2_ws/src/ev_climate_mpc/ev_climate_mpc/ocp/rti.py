@@ -230,6 +230,7 @@ class MultipleShootingOcp(OcpBase):
         if ok and not (np.all(np.isfinite(w)) and np.isfinite(cost)):
             ok, status = False, NON_FINITE
         self._guess = self._shift(w) if ok else None
+        self.reusable = self.reusable and ok
         u_plan, x_plan, slack = self.unpack(w)
         return SolveResult(ok=ok, status=status, iterations=iters, solve_time_s=elapsed,
                            cost=cost, constraint_violation=self._violation(
@@ -265,6 +266,9 @@ class MultipleShootingOcp(OcpBase):
         if ok and not finite:
             ok, status = False, NON_FINITE
         self._guess = self._shift(w) if ok else None
+        # After a failed QP the HPIPM structures may not solve again (a NaN one leaves HPIPM
+        # returning NAN_SOL on valid data): never lend this OCP to another run.
+        self.reusable = self.reusable and ok
         u_plan, x_plan, slack = self.unpack(w)
         return SolveResult(ok=ok, status=status, iterations=it, solve_time_s=elapsed,
                            cost=cost, constraint_violation=viol, u_plan=u_plan,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import casadi as ca
 
 from ..vehicle_params import VehicleParams
-from .geometry import CabinGeometry
+from .geometry import CabinGeometry, may_be_nonzero
 from .properties import GRAVITY, KELVIN, air_density
 from .smooth import smooth_abs
 
@@ -48,7 +48,7 @@ def door_inflows(t_s, t_amb, door_open, door_spill, geom: CabinGeometry, p: Vehi
         m_k = door_open[k] * door_exchange_flow(t_s[k], t_amb, p)
         kept = 1
         for i in range(n):
-            if i != k and geom.spill[k, i] > 0:
+            if i != k and may_be_nonzero(geom.spill[k, i]):
                 share = geom.spill[k, i] * door_spill[i]
                 inflow[i] = inflow[i] + share * m_k
                 kept = kept - share
@@ -138,7 +138,7 @@ def cabin_rhs(t_s, t_i, t_cb, t_ha, m_a, t_c2, t_amb, speed, q_occ, q_sol, m_doo
         q_inflow = m_a[i] * c_a * (t_ha - t_s[i])                         # eq. (3): m_a,i c_a (T_ha - T_si)
         q_mix = 0
         for j in range(n):
-            if j != i and geom.exchange_kg_s[i, j] > 0:
+            if j != i and may_be_nonzero(geom.exchange_kg_s[i, j]):
                 q_mix = q_mix + geom.exchange_kg_s[i, j] * c_a * (t_s[j] - t_s[i])
         q_add = q_occ[i] - q_door[i] + q_mix                              # eq. (3): Q_add,i
         dts.append((q_int[i] + q_shell[i] + q_inflow + q_add) / geom.capacity_j_k[i])

@@ -7,6 +7,9 @@ layouts of ``ev_climate_plant.layouts``.
 """
 from __future__ import annotations
 
+from collections import OrderedDict
+from typing import Sequence
+
 import casadi as ca
 import numpy as np
 
@@ -14,11 +17,12 @@ from ..layouts import (
     DISTURBANCE, ENERGY, INPUT, LUMPED_DISTURBANCE, LUMPED_INPUT, LUMPED_STATE, N_SECTIONS, OUTPUT,
     SECTION_DISTURBANCE, SECTION_INPUT, SECTION_STATE, STATE,
 )
+from ..validation import uncertain_fields
 from ..vehicle_params import VehicleParams
 from .battery import battery_electrics, battery_rhs
 from .cabin import cabin_rhs, door_inflows
 from .coolant import COOLANT_NODES, coolant_rhs
-from .geometry import cabin_geometry
+from .geometry import cabin_geometry, is_symbolic, total as geometry_total
 from .heaters import blower_electric, heater, pump_electric
 from .integrator import rk4_step_function
 
@@ -42,25 +46,42 @@ class _Model:
 # Full plant
 # --------------------------------------------------------------------------------------------
 class PlantModel(_Model):
-    """Full plant: coolant loop, heated air, four section air + interior nodes, shell, battery, SOC (``STATE``)."""
+    """Full plant: coolant loop, heated air, four section air + interior nodes, shell, battery, SOC (``STATE``).
 
-    def __init__(self, p: VehicleParams) -> None:
+    ``parameters`` (``VehicleParams`` field names, optional) stay inputs of every function instead
+    of constants: a fourth input ``theta``, their values in that order (:meth:`theta`), so that
+    one build serves every value of them (the sweeps' plants, :func:`shared_plant_model`). The
+    other fields are constants of the build; without ``parameters`` the functions are of
+    (x, u, d) only.
+    """
+
+    def __init__(self, p: VehicleParams, parameters: Sequence[str] = ()) -> None:
         self.p = p
+        self.parameters = tuple(parameters)
         self.geom = cabin_geometry(p)
         self.nx, self.nu, self.nd = STATE.size, INPUT.size, DISTURBANCE.size
         x = ca.SX.sym("x", self.nx)
         u = ca.SX.sym("u", self.nu)
         d = ca.SX.sym("d", self.nd)
-        xdot, outputs, powers = self._equations(x, u, d)
-        self.ode = ca.Function("plant_ode", [x, u, d], [xdot], ["x", "u", "d"], ["xdot"])
-        self.outputs = ca.Function("plant_outputs", [x, u, d], [ca.vertcat(*[outputs[n] for n in OUTPUT.names])],
-                                   ["x", "u", "d"], ["y"])
-        self.power = ca.Function("plant_power", [x, u, d], [ca.vertcat(*[powers[n] for n in ENERGY.names])],
-                                 ["x", "u", "d"], ["p"])
+        theta = ca.SX.sym("theta", len(self.parameters))
+        p_eq = p.model_copy(update={n: theta[i] for i, n in enumerate(self.parameters)}) if self.parameters else p
+        self._inputs = [x, u, d] + ([theta] if self.parameters else [])
+        self._input_names = ["x", "u", "d"] + (["theta"] if self.parameters else [])
+        xdot, outputs, powers = self._equations(x, u, d, p_eq, cabin_geometry(p_eq) if self.parameters else self.geom)
+        self.ode = self._function("plant_ode", xdot, "xdot")
+        self.outputs = self._function("plant_outputs", ca.vertcat(*[outputs[n] for n in OUTPUT.names]), "y")
+        self.power = self._function("plant_power", ca.vertcat(*[powers[n] for n in ENERGY.names]), "p")
         self.capacities = plant_capacities(p)
+        self._energy_steps: dict[tuple[float, int], ca.Function] = {}
 
-    def _equations(self, x, u, d):
-        p, g = self.p, self.geom
+    def _function(self, name: str, out, out_name: str) -> ca.Function:
+        return ca.Function(name, self._inputs, [out], self._input_names, [out_name])
+
+    def theta(self, p: VehicleParams) -> np.ndarray:
+        """Values of ``parameters`` in ``p``, the functions' fourth input (empty without parameters)."""
+        return np.array([float(getattr(p, n)) for n in self.parameters])
+
+    def _equations(self, x, u, d, p: VehicleParams, g):
         tc = x[STATE.slice("coolant")]
         t_ha, t_cb = x[STATE.index("t_ha")], x[STATE.index("t_cb")]
         t_s, t_i = x[STATE.slice("sections")], x[STATE.slice("interior")]
@@ -81,28 +102,63 @@ class PlantModel(_Model):
         outputs = _common_outputs(loop, cab)
         outputs.update({name: cab["q_door"][i] for i, name in enumerate(OUTPUT.groups["q_door"])})
         outputs["m_door_kg_s"] = ca.sum1(m_door)
-        outputs["t_cab_c"] = ca.dot(ca.DM(g.capacity_j_k), t_s) / float(g.capacity_j_k.sum())
+        weights = g.capacity_j_k if is_symbolic(g.capacity_j_k) else ca.DM(g.capacity_j_k)
+        outputs["t_cab_c"] = ca.dot(weights, t_s) / geometry_total(g.capacity_j_k)
         m_tot = ca.sum1(m_a)
         outputs["t_return_c"] = (ca.dot(m_a, t_s) + 1e-6 * ca.sum1(t_s) / N_SECTIONS) / (m_tot + 1e-6)
         powers = _energy_terms(loop, cab)
         return xdot, outputs, powers
 
     def energy_step_function(self, dt_s: float, substeps: int) -> ca.Function:
-        """(x, u, d) -> (x_next, energy increments [J] in ``ENERGY`` order), one RK4 pass.
+        """(x, u, d[, theta]) -> (x_next, energy increments [J] in ``ENERGY`` order), one RK4 pass.
 
         The power terms are integrated as extra RK4 states of the same scheme, so the energy
         balance of the discrete trajectory closes to round-off (stored energy is linear in x).
+        Built once per (dt_s, substeps) and model.
         """
+        key = (float(dt_s), int(substeps))
+        if key not in self._energy_steps:
+            self._energy_steps[key] = self._build_energy_step(dt_s, substeps)
+        return self._energy_steps[key]
+
+    def _build_energy_step(self, dt_s: float, substeps: int) -> ca.Function:
         xa = ca.SX.sym("xa", self.nx + ENERGY.size)
-        u = ca.SX.sym("u", self.nu)
-        d = ca.SX.sym("d", self.nd)
-        aug = ca.Function("plant_aug", [xa, u, d],
-                          [ca.vertcat(self.ode(xa[:self.nx], u, d), self.power(xa[:self.nx], u, d))])
+        held = [ca.SX.sym(n, v.size1()) for n, v in zip(self._input_names[1:], self._inputs[1:])]
+        aug = ca.Function("plant_aug", [xa, *held],
+                          [ca.vertcat(self.ode(xa[:self.nx], *held), self.power(xa[:self.nx], *held))],
+                          ["xa", *self._input_names[1:]], ["xa_dot"])
         step = rk4_step_function(aug, dt_s, substeps, "plant_aug_step")
         x = ca.SX.sym("x", self.nx)
-        out = step(ca.vertcat(x, ca.SX.zeros(ENERGY.size)), u, d)
-        return ca.Function("plant_energy_step", [x, u, d], [out[:self.nx], out[self.nx:]],
-                           ["x", "u", "d"], ["x_next", "energy"], {"cse": True})
+        out = step(ca.vertcat(x, ca.SX.zeros(ENERGY.size)), *held)
+        return ca.Function("plant_energy_step", [x, *held], [out[:self.nx], out[self.nx:]],
+                           self._input_names, ["x_next", "energy"], {"cse": True})
+
+
+#: The plant's parameters in a shared model: the fields with a declared plausible range (the ones a
+#: sweep varies), in name order.
+SHARED_PARAMETERS: tuple[str, ...] = tuple(sorted(uncertain_fields(VehicleParams)))
+#: Most shared plant models kept per process [-] (one per distinct set of the other fields).
+_SHARED_MAX = 8
+_shared: OrderedDict[str, PlantModel] = OrderedDict()
+
+
+def shared_plant_model(p: VehicleParams) -> PlantModel:
+    """The process's plant model for vehicles that equal ``p`` in every field but
+    ``SHARED_PARAMETERS``: built at the first call, then reused (the values of those parameters
+    are data: pass ``model.theta(p)`` as the functions' fourth input)."""
+    key = p.model_dump_json(exclude=set(SHARED_PARAMETERS))
+    model = _shared.get(key)
+    if model is None:
+        model = _shared[key] = PlantModel(p, SHARED_PARAMETERS)
+        while len(_shared) > _SHARED_MAX:
+            _shared.popitem(last=False)
+    _shared.move_to_end(key)
+    return model
+
+
+def clear_shared_plant_models() -> None:
+    """Forget the process's shared plant models (the next simulator builds its own)."""
+    _shared.clear()
 
 
 def _coolant_loop_and_battery(tc, t_bat, soc, m_b, m_c, m_a_total, q_hx_cabin, t_amb, p_trac,
