@@ -124,6 +124,20 @@ def test_hierarchical_and_single_layer_coincide_until_the_door_opens(study: Path
     assert not np.allclose(temps["hierarchical"][before + 3:], temps["single_layer"][before + 3:])
 
 
+def test_the_comfort_controller_is_hierarchical_until_the_door_then_feeds_the_occupied_sections(study: Path) -> None:
+    """``controller:=hierarchical_comfort`` on the real graph: the same commands as hierarchical with the door
+    shut, then (the driver seated, the door section empty until its passenger sits down) more air to the driver."""
+    cabin = {}
+    for controller in ("hierarchical", "hierarchical_comfort"):
+        msgs = [deserialize_message(raw, CabinState) for raw in _mcap_messages(study / controller)[TOPICS["cabin"]]]
+        cabin[controller] = sorted(msgs, key=lambda c: c.header.stamp.sec)
+    air = {c: np.array([m.section_airflow_kg_s for m in msgs]) for c, msgs in cabin.items()}
+    before, opened = int(DOOR_AT_S), slice(int(DOOR_AT_S) + 1, int(DOOR_AT_S + DOOR_S))
+    assert np.array_equal(air["hierarchical"][:before + 1], air["hierarchical_comfort"][:before + 1])
+    assert air["hierarchical_comfort"][opened, 0].mean() > air["hierarchical"][opened, 0].mean()
+    assert list(cabin["hierarchical_comfort"][-1].occupants) == [1, 0, 0, 1]  # the passenger sat down
+
+
 def test_report_rebuilds_identical_metrics_from_the_bags(study: Path, tmp_path: Path) -> None:
     copy = tmp_path / "copy"
     shutil.copytree(study, copy)

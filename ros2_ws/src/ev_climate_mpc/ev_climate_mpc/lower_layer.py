@@ -51,7 +51,7 @@ class LowerLayer:
     def __init__(self, vehicle: Any, scenario: Any, params: LowerParams | None = None,
                  options: SolverOptions | None = None, activation: Activation | None = None,
                  controller: str = "hierarchical") -> None:
-        self.ocp = LowerOcp(vehicle, scenario, params, options)
+        self.ocp = self.make_ocp(vehicle, scenario, params, options)
         self.activation = activation or Activation()
         pr = self.ocp.params
         self.nominal = nominal_airflow(vehicle, scenario)
@@ -63,6 +63,11 @@ class LowerLayer:
         self.mode = "idle"  # idle | active | returning
         self._closed_t: Optional[float] = None
         self._in_band_since: Optional[float] = None
+
+    def make_ocp(self, vehicle: Any, scenario: Any, params: LowerParams | None,
+                 options: SolverOptions | None) -> LowerOcp:
+        """The layer's OCP (a subclass's cost: the comfort controller's)."""
+        return LowerOcp(vehicle, scenario, params, options)
 
     @property
     def active(self) -> bool:

@@ -26,6 +26,7 @@ import numpy as np
 from ev_climate_plant.door_schedule import DoorSchedule
 from ev_climate_plant.observation import Observation
 
+from .comfort import ComfortLower, ComfortParams, ComfortUpper
 from .lower_layer import Activation, FixedSplit, LowerLayer
 from .lower_ocp import LOWER_SOLVER, LowerParams
 from .ocp.spec import SolverOptions
@@ -43,14 +44,15 @@ CONTROLLER_LAYERS: dict[str, tuple[str, ...]] = {
     "single_layer": ("upper", "lower"),   # its lower layer is the fixed nominal split
     "rule_based": ("rule",),
     "hierarchical_preview": ("upper", "lower"),   # hierarchical + the announced door schedule
+    "hierarchical_comfort": ("upper", "lower"),   # hierarchical, the occupied sections' comfort in the lower cost
 }
 #: Every layer name.
 LAYERS: tuple[str, ...] = ("upper", "lower", "rule")
 #: Layers that read the estimator's full state in measured mode (the MPCs' predictors need the
 #: unmeasured states); the rule reads only measured ones (section air, battery).
 ESTIMATED_LAYERS: tuple[str, ...] = ("upper", "lower")
-_OVERRIDES = {"upper", "lower", "rule", "activation", "preview", "solver", "upper_solver", "lower_solver",
-              "estimator"}
+_OVERRIDES = {"upper", "lower", "rule", "activation", "preview", "comfort", "solver", "upper_solver",
+              "lower_solver", "estimator"}
 
 Layer = Union[UpperLayer, LowerLayer, FixedSplit, RuleBased]
 
@@ -92,17 +94,19 @@ def make_layer(name: str, layer: str, vehicle: Any, scenario: Any, **overrides: 
         return RuleBased(vehicle, scenario, rule)
     preview = ({"preview": _params(PreviewParams, overrides.get("preview"))}
                if name == "hierarchical_preview" else {})
+    comfort = name == "hierarchical_comfort"
     if layer == "upper":  # the layer's measured solver defaults, then the overrides
         upper_solver = _params(_params(UPPER_SOLVER, overrides.get("solver")),
                                overrides.get("upper_solver"))
-        return (PreviewUpper if preview else UpperLayer)(
+        extra = {"comfort": _params(ComfortParams, overrides.get("comfort"))} if comfort else preview
+        return (PreviewUpper if preview else ComfortUpper if comfort else UpperLayer)(
             vehicle, scenario, _params(UpperParams, overrides.get("upper")), upper_solver, rule,
-            controller=name, **preview)
+            controller=name, **extra)
     if name == "single_layer":
         return FixedSplit(vehicle, scenario, name)
     lower_solver = _params(_params(LOWER_SOLVER, overrides.get("solver")),
                            overrides.get("lower_solver"))
-    return (PreviewLower if preview else LowerLayer)(
+    return (PreviewLower if preview else ComfortLower if comfort else LowerLayer)(
         vehicle, scenario, _params(LowerParams, overrides.get("lower")), lower_solver,
         _params(Activation, overrides.get("activation")), controller=name, **preview)
 
@@ -114,7 +118,8 @@ def make_controller(name: str, vehicle: Any, scenario: Any, **overrides: Any) ->
     (LowerParams or dict), ``rule`` (RuleParams or dict), ``activation`` (Activation or
     dict), ``solver`` (SolverOptions or dict, both MPC layers), ``upper_solver`` /
     ``lower_solver`` (per layer, take precedence), ``preview`` (PreviewParams or dict;
-    ``hierarchical_preview`` only, its schedule then comes through ``Controller.set_schedule``).
+    ``hierarchical_preview`` only, its schedule then comes through ``Controller.set_schedule``),
+    ``comfort`` (ComfortParams or dict; ``hierarchical_comfort`` only).
     """
     if name not in CONTROLLER_LAYERS:
         raise ValueError(f"unknown controller '{name}' (expected one of {tuple(CONTROLLER_LAYERS)})")

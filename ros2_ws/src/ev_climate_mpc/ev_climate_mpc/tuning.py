@@ -1,12 +1,13 @@
 """Controller tuning from a YAML file: validated overrides of the layers' parameter models.
 
-A tuning file has up to six sections, each overriding fields of one model::
+A tuning file has up to seven sections, each overriding fields of one model::
 
     upper: {alpha: 0.7, horizon: 40}          # UpperParams (eq. 4)
     lower: {alpha: [4.0, 1.0, 1.0, 1.0]}      # LowerParams (eq. 5): favour the driver (paper, sec. V)
     activation: {band_k: 0.3}                 # Activation: when the lower layer hands back
     rule: {t_bound_min_c: 10.0}               # RuleParams (eq. 6 + cabin thermostat)
     preview: {preheat_k: 0.5}                 # PreviewParams (hierarchical_preview only)
+    comfort: {upper_target: true}             # ComfortParams (hierarchical_comfort only)
     estimator: {door_air_k: 0.5}              # EstimatorParams (the state estimator of measured mode)
 
 Each field's allowed range is declared on its model (e.g. ``upper.alpha`` in [0, 1],
@@ -24,6 +25,7 @@ from pydantic import BaseModel
 
 from ev_climate_plant.validation import STRICT_MODEL_CONFIG, ConfigError, read_yaml_mapping, validate_model
 
+from .comfort import ComfortParams
 from .lower_layer import Activation
 from .estimator import EstimatorParams
 from .lower_ocp import LowerParams
@@ -42,6 +44,7 @@ class Tuning(BaseModel):
     activation: Activation = Activation()
     rule: RuleParams = RuleParams()
     preview: PreviewParams = PreviewParams()
+    comfort: ComfortParams = ComfortParams()
     estimator: EstimatorParams = EstimatorParams()
 
 

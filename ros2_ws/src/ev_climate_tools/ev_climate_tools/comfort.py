@@ -14,6 +14,9 @@ each section:
   assumed effective cross-section, and never less than still-air movement;
 - humidity, clothing and metabolic rate from the scenario (``ComfortInputs``, winter defaults).
 
+The constants and the ISO 7730 / ISO 7726 functions are :mod:`ev_climate_plant.thermal_comfort`'s
+(shared with the comfort controller).
+
 Outside ISO 7730's applicability ranges (t_a 10-30 degC, t_r 10-40 degC, v_r 0-1 m/s, vapour
 pressure 0-2700 Pa, PMV -2..+2) the standard gives no value. The values here are the PMV/PPD
 equations evaluated anyway (pythermalcomfort ``limit_inputs=False``; PPD saturates at 100 %), and
@@ -22,28 +25,14 @@ every sample carries a flag ``inside_iso`` so the metrics report the share outsi
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from ev_climate_plant.physics.properties import KELVIN, R_AIR
 from ev_climate_plant.scenario import ComfortInputs
-
-#: View (angle-factor) share of the shell (body, glazing, roof, door panels) in a section's
-#: radiant environment [-]. Assumption: 0.5 — a car occupant is surrounded by glazing, roof and door
-#: panels on roughly half the solid angle and by seats, dashboard and trim on the other half; the
-#: plant lumps the shell into one node, so its mean temperature stands for the inner surfaces.
-SHELL_VIEW_SHARE = 0.5
-
-#: Effective cross-section of the supply-air jet at the occupant [m^2]. Assumption: 0.1 m^2 — two
-#: vent outlets of ~0.01-0.02 m^2 each whose jets widen over ~0.5 m to the occupant; gives
-#: 0.15-0.35 m/s at the section inflows of the case study (below the 1 m/s ISO 7730 limit).
-JET_CROSS_SECTION_M2 = 0.1
-
-#: Air speed of still air around a seated person [m/s]; source: [ISO7730] Annex D takes 0.1 m/s as
-#: the air speed of a still room (its reference points D.1 use 0.1 m/s).
-STILL_AIR_M_S = 0.1
+from ev_climate_plant.thermal_comfort import (
+    JET_CROSS_SECTION_M2, SHELL_VIEW_SHARE, STILL_AIR_M_S, air_speed_m_s, mean_radiant_c, pmv_ppd,
+)
 
 #: PPD limit of ISO 7730 category B (-0.5 < PMV < +0.5) [%] [ISO7730]: the discomfort reference.
 PPD_LIMIT_PCT = 10.0
@@ -59,36 +48,6 @@ class ComfortSeries:
     t_a_c: np.ndarray
     t_r_c: np.ndarray
     v_r_m_s: np.ndarray
-
-
-def mean_radiant_c(interior_c: np.ndarray, shell_c: np.ndarray, shell_share: float = SHELL_VIEW_SHARE) -> np.ndarray:
-    """Mean radiant temperature [degC] of each section from its interior node (N, k) and the shell (N,)."""
-    ti4 = (np.asarray(interior_c, float) + KELVIN) ** 4
-    ts4 = (np.asarray(shell_c, float)[..., None] + KELVIN) ** 4
-    return ((1.0 - shell_share) * ti4 + shell_share * ts4) ** 0.25 - KELVIN
-
-
-def air_speed_m_s(inflow_kg_s: np.ndarray, air_c: np.ndarray, pressure_pa: float) -> np.ndarray:
-    """Occupant air speed [m/s] from the section inflow [kg/s] at the section air temperature [degC]."""
-    rho = pressure_pa / (R_AIR * (np.asarray(air_c, float) + KELVIN))
-    return np.maximum(STILL_AIR_M_S, np.asarray(inflow_kg_s, float) / rho / JET_CROSS_SECTION_M2)
-
-
-def pmv_ppd(t_a_c, t_r_c, v_r_m_s, inputs: ComfortInputs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """PMV [-], PPD [%] (ISO 7730 equations, also outside the ranges) and the inside-ranges flag."""
-    from pythermalcomfort.models import pmv_ppd_iso  # numba-compiled on first use: import lazily
-
-    args = dict(tdb=np.asarray(t_a_c, float), tr=np.asarray(t_r_c, float), vr=np.asarray(v_r_m_s, float),
-                rh=inputs.relative_humidity_pct, met=inputs.metabolic_met, clo=inputs.clothing_clo,
-                round_output=False)
-    raw = pmv_ppd_iso(**args, limit_inputs=False)
-    with warnings.catch_warnings():
-        # The out-of-range samples are expected (cold start) and counted via the NaN mask below.
-        warnings.simplefilter("ignore", UserWarning)
-        limited = pmv_ppd_iso(**args, limit_inputs=True)
-    pmv, ppd = np.asarray(raw.pmv, float), np.asarray(raw.ppd, float)
-    inside = np.isfinite(np.asarray(limited.pmv, float))
-    return pmv, ppd, inside
 
 
 def section_comfort(section_c: np.ndarray, interior_c: np.ndarray, shell_c: np.ndarray,

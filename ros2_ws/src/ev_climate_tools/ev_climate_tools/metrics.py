@@ -42,6 +42,7 @@ from ev_climate_tools.windows import series_mean, value_at, window_values
 CONTROLLERS = tuple(CONTROLLER_LAYERS)  # the registry's names, in its order
 BASELINES = ("single_layer", "rule_based")
 PREVIEW = "hierarchical_preview"
+COMFORT = "hierarchical_comfort"
 DEFAULT_WINDOW_S = 300.0
 DEFAULT_BAND_C = 0.5
 SIGNIFICANT_DIGITS = 6
@@ -56,6 +57,11 @@ REDUCED_METRICS = {
     "max_section_gap": "max_section_gap_c",
     "mean_cabin_overshoot": "mean_cabin_overshoot_c",
 }
+
+#: What the comfort controller is compared on (reduction name -> metric key): the paper's three, the
+#: occupied sections' discomfort over the first door event and the whole run's HVAC energy.
+COMFORT_COMPARED = {**REDUCED_METRICS, "occupied_discomfort": "event_occupied_discomfort_total_s",
+                    "hvac_energy": "hvac_energy_kwh"}
 
 #: The paper's reported reductions [%] (abstract and section IV).
 PAPER_PCT = {
@@ -183,7 +189,8 @@ def all_door_event_metrics(
 #: Per-event keys copied into a controller's headline record (first door event).
 FIRST_EVENT_KEYS = (*REDUCED_METRICS.values(), "recovery_time_s", *SECONDARY_REDUCED, "cabin_offset_at_open_c",
                     "door_section", "t_open_s", "t_close_s", "event_hvac_energy_kj", "event_blower_energy_kj",
-                    "event_worst_ppd_pct", "event_discomfort_s")
+                    "event_worst_ppd_pct", "event_discomfort_s", "event_occupied_worst_ppd_pct",
+                    "event_occupied_discomfort_s", "event_occupied_discomfort_total_s")
 
 
 def _last(series: Series, name: str) -> float | None:
@@ -314,6 +321,10 @@ def definitions(window_s: float, band_c: float) -> dict[str, str]:
         "reductions_pct": f"100 (baseline - hierarchical) / baseline [%], first door event; null (with a reason) when a value is missing or the baseline is below {SIGNIFICANT_BASELINE_K:g} K ('{NOT_SIGNIFICANT}')",
         "secondary_reductions_pct": "the same for the secondary readings (labelled secondary; never compared with the paper)",
         "preview_reductions_pct": "100 (baseline - hierarchical_preview) / baseline [%] vs single_layer, rule_based and hierarchical, first door event; null with a reason as above",
+        "comfort_reductions_pct": ("100 (baseline - hierarchical_comfort) / baseline [%] vs single_layer, rule_based and "
+                                   "hierarchical, first door event: the paper's three metrics, the occupied sections' "
+                                   "total discomfort time (event_occupied_discomfort_total_s) and the whole run's HVAC "
+                                   "energy (positive: less); null with a reason as above"),
         "hvac_energy_before_first_door_kwh": "HVAC electric energy from the start to the first opening [kWh]",
         "rounding": f"floats rounded to {SIGNIFICANT_DIGITS} significant digits; keys sorted",
         "information": "what the controllers saw (custom_data information): full = the plant's state; measured = "
@@ -386,6 +397,9 @@ def build_metrics(
             "secondary_reductions_pct": reductions(controllers, {k: k for k in SECONDARY_REDUCED}),
             # The preview controller against the paper's baselines and against hierarchical.
             "preview_reductions_pct": reductions(controllers, ours_name=PREVIEW,
+                                                 baselines=(*BASELINES, "hierarchical")),
+            # The comfort controller on the paper's metrics, the passengers' comfort and the energy.
+            "comfort_reductions_pct": reductions(controllers, COMFORT_COMPARED, ours_name=COMFORT,
                                                  baselines=(*BASELINES, "hierarchical")),
             "paper_pct": PAPER_PCT,
             "compare_with_paper": paper_scenario,

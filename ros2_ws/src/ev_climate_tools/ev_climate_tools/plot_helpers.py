@@ -20,8 +20,9 @@ from ev_climate_tools.trajectory import DoorWindow, RunData
 
 #: Fixed colour and line style per controller so every figure reads the same way.
 COLORS = {"hierarchical": "tab:red", "single_layer": "tab:blue", "rule_based": "tab:green",
-          "hierarchical_preview": "tab:purple"}
-STYLES = {"hierarchical": "-", "single_layer": "--", "rule_based": "-", "hierarchical_preview": "-."}
+          "hierarchical_preview": "tab:purple", "hierarchical_comfort": "tab:orange"}
+STYLES = {"hierarchical": "-", "single_layer": "--", "rule_based": "-", "hierarchical_preview": "-.",
+          "hierarchical_comfort": ":"}
 SECTION_COLORS = ("tab:purple", "tab:orange", "tab:cyan", "tab:brown")
 SECTION_STYLES = ("-", "--", "-.", ":")  # with the colours: sections whose curves coincide stay visible
 ZOOM_BEFORE_S = 60.0

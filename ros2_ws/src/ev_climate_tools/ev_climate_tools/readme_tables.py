@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from ev_climate_tools.metrics import (BASELINES, CONTROLLERS, NOT_SIGNIFICANT, PREVIEW, REDUCED_METRICS,
-                                     SIGNIFICANT_BASELINE_K)
+from ev_climate_tools.metrics import (BASELINES, COMFORT, COMFORT_COMPARED, CONTROLLERS, NOT_SIGNIFICANT, PREVIEW,
+                                     REDUCED_METRICS, SIGNIFICANT_BASELINE_K)
 from ev_climate_tools.secondary_metrics import NEVER
 
 #: Per-controller rows: metric key -> label; ``{window}`` / ``{band}`` are filled in.
@@ -21,6 +21,8 @@ README_ROWS = (
     ("mean_cabin_overshoot_c", "mean cabin overshoot after closing [K]"),
     ("recovery_time_s", "recovery to ±{band} K in every section [s]"),
     ("hvac_energy_kwh", "HVAC energy [kWh]"),
+    ("event_occupied_discomfort_total_s", "occupied sections' discomfort time over the door event [s]"),
+    ("occupied_mean_ppd_pct", "occupied sections' mean PPD over the run [%]"),
     # Secondary readings and valve activity: rows appear once a run's metrics.json carries them.
     ("mean_section_gap_c", "secondary: time-mean section gap over {window} s of recovery [K]"),
     ("door_section_below_setpoint_c", "secondary: door-section drop below the set point [K]"),
@@ -34,6 +36,8 @@ REDUCTION_LABELS = {
     "door_section_drop": "door-section drop",
     "max_section_gap": "max section gap",
     "mean_cabin_overshoot": "mean cabin overshoot",
+    "occupied_discomfort": "occupied sections' discomfort time",
+    "hvac_energy": "HVAC energy (whole run)",
 }
 
 
@@ -59,9 +63,9 @@ def _reduction_cell(metrics: dict[str, Any], red: str, base: str, key: str = "re
     """'ours % / paper %' (the paper's figure only where it has one); an undefined reduction
     names the baseline value that caused it. ``key``: which reductions of metrics.json."""
     ours = metrics[key][red].get(f"vs_{base}")
-    paper = metrics["paper_pct"][red].get(f"vs_{base}")
+    paper = metrics["paper_pct"].get(red, {}).get(f"vs_{base}")
     if ours is None:
-        baseline = metrics["controllers"][base].get(REDUCED_METRICS[red])
+        baseline = metrics["controllers"][base].get({**REDUCED_METRICS, **COMFORT_COMPARED}[red])
         if baseline is None:
             ours_text = "n/a"
         elif abs(baseline) < SIGNIFICANT_BASELINE_K:
@@ -100,4 +104,11 @@ def readme_tables(metrics: dict[str, Any], window_s: float, band_c: float) -> st
         lines += [_row([REDUCTION_LABELS[red], *[_reduction_cell(metrics, red, b, "preview_reductions_pct")
                                                  for b in preview_bases]])
                   for red in REDUCED_METRICS]
+    if COMFORT in ctrl and "comfort_reductions_pct" in metrics:
+        lines += ["", _row([f"{COMFORT}'s reduction", *[f"vs {b}: ours" + (" / paper" if b in bases else "")
+                                                       for b in preview_bases]]),
+                  "|" + "---|" * (len(preview_bases) + 1)]
+        lines += [_row([REDUCTION_LABELS[red], *[_reduction_cell(metrics, red, b, "comfort_reductions_pct")
+                                                 for b in preview_bases]])
+                  for red in COMFORT_COMPARED]
     return "\n".join(lines) + "\n"

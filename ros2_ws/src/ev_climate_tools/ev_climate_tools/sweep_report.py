@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from .metrics import BASELINES, PAPER_PCT, REDUCED_METRICS, reductions
+from .metrics import BASELINES, COMFORT, COMFORT_COMPARED, PAPER_PCT, REDUCED_METRICS, reductions
 from .secondary_metrics import WARMED_UP_K
 from .sweep_sensitivity import sensitivity_summary
 from .sweep_sensitivity_report import sensitivity_figures, sensitivity_lines
@@ -179,7 +179,41 @@ def summarise(plan, rows, reds, wall_s: float, computed: int, skipped: int) -> d
             vals = [m.get(key) for m in ok if m.get(key) is not None]
             entry[key] = {"mean": float(np.mean(vals)), "median": float(np.median(vals))} if vals else None
         out["controllers"][c] = entry
+    if plan.design is None and {"hierarchical", COMFORT} <= set(plan.controllers):
+        out["comfort_vs_hierarchical"] = comfort_comparison(raw)
     return out
+
+
+def comfort_comparison(raw: dict[int, dict[str, dict[str, Any]]]) -> dict[str, Any]:
+    """Paired over scenarios: hierarchical - hierarchical_comfort of each compared metric (positive:
+    the comfort controller's is lower), and the HVAC energy's relative change 100 (comfort - ours) /
+    ours [%]; each with ``describe``'s bootstrap interval of the mean."""
+    pairs = [(m["hierarchical"], m[COMFORT]) for m in raw.values() if "hierarchical" in m and COMFORT in m]
+    out: dict[str, Any] = {}
+    for name, key in COMFORT_COMPARED.items():
+        out[name] = describe([h[key] - c[key] for h, c in pairs if h.get(key) is not None and c.get(key) is not None])
+    out["hvac_energy_change_pct"] = describe([100.0 * (c["hvac_energy_kwh"] - h["hvac_energy_kwh"]) / h["hvac_energy_kwh"]
+                                              for h, c in pairs if h.get("hvac_energy_kwh") and c.get("hvac_energy_kwh")])
+    return out
+
+
+def comfort_comparison_lines(summary: dict[str, Any]) -> list[str]:
+    """The paired comparison table of :func:`comfort_comparison` (empty without it)."""
+    comp = summary.get("comfort_vs_hierarchical")
+    if not comp:
+        return []
+    units = {"occupied_discomfort": "s", "hvac_energy": "kWh", "hvac_energy_change_pct": "%"}
+    lines = ["", f"## {COMFORT} vs hierarchical (paired over scenarios)", "",
+             f"Per scenario hierarchical − {COMFORT} of each metric, first door event (positive: {COMFORT} lower); "
+             f"HVAC energy change = 100 ({COMFORT} − hierarchical) / hierarchical. Mean with its 95 % bootstrap "
+             "interval, median, share of scenarios with a positive difference.", "",
+             "| metric | N | mean | 95 % CI | median | positive in |", "|---|---|---|---|---|---|"]
+    for name, d in comp.items():
+        if d.get("n"):
+            ci = "–" if d["ci95_mean"] is None else f"[{d['ci95_mean'][0]:.3g}, {d['ci95_mean'][1]:.3g}]"
+            lines.append(f"| {name} [{units.get(name, 'K')}] | {d['n']} | {d['mean']:.3g} | {ci} | "
+                         f"{d['median']:.3g} | {100 * d['share_better']:.0f} % |")
+    return lines
 
 
 def _fmt_ci(ci) -> str:
@@ -315,6 +349,7 @@ def report_md(plan, summary: dict[str, Any], worst: list[dict[str, Any]], df) ->
         lines += sensitivity_lines(summary["sensitivity"])
     else:
         lines += _scenario_statistics_lines(summary)
+    lines += comfort_comparison_lines(summary)
     lines += _tail_lines(summary, worst, df)
     return "\n".join(lines) + "\n"
 

@@ -10,7 +10,7 @@ from ev_climate_plant.validation import ConfigError, validate_model
 from ev_climate_tools.comfort import (
     JET_CROSS_SECTION_M2, PPD_LIMIT_PCT, STILL_AIR_M_S, air_speed_m_s, mean_radiant_c, pmv_ppd, section_comfort,
 )
-from ev_climate_tools.comfort_metrics import discomfort_s, event_comfort, run_comfort
+from ev_climate_tools.comfort_metrics import discomfort_s, event_comfort, occupied_comfort, run_comfort
 from ev_climate_tools.trajectory import RunData, Series
 
 ISA_PA = 101325.0
@@ -68,6 +68,22 @@ def test_discomfort_time_known_answer() -> None:
     ppd = np.column_stack([np.full_like(t, 30.0), np.full_like(t, 5.0)])
     # (30 - 10) % over 100 s = 20 s; a section below the limit adds nothing.
     assert discomfort_s(t, ppd, 0.0, 100.0) == pytest.approx([(30.0 - PPD_LIMIT_PCT) / 100.0 * 100.0, 0.0])
+
+
+def test_occupied_comfort_counts_a_seat_only_while_someone_sits_in_it() -> None:
+    t = np.arange(0.0, 101.0)
+    ppd = np.column_stack([np.full_like(t, 30.0), np.full_like(t, 50.0), np.full_like(t, 20.0), np.full_like(t, 5.0)])
+    occupied = np.zeros((len(t), 4), bool)
+    occupied[:, 0] = True                # the driver all along
+    occupied[t >= 60.0, 2] = True        # a passenger sits down in section 3 at 60 s
+    occupied[:, 3] = True                # seated but comfortable
+    seated = occupied_comfort(t, ppd, occupied, 0.0, 100.0)
+    # Driver 20 % excess over 100 s, section 3 10 % over its 40 seated s (+ half the 1 s sample step at
+    # boarding: trapezoid), section 2 (PPD 50 %) is empty.
+    assert seated["discomfort_s"] == pytest.approx([20.0, None, 4.05, 0.0])
+    assert seated["discomfort_total_s"] == pytest.approx(24.05)
+    assert seated["worst_ppd_pct"] == [30.0, None, 20.0, 5.0]
+    assert seated["mean_ppd_pct"] == pytest.approx(float(ppd[occupied].mean()), rel=1e-3)  # + the window ends
 
 
 def _run(section_c: np.ndarray, t: np.ndarray) -> RunData:

@@ -231,7 +231,8 @@ def test_build_metrics_layout_and_values(single_event_run: RunData) -> None:
     runs = _three_runs(single_event_run)
     m = build_metrics(runs, {"name": "demo"}, {n: n for n in runs})
     assert set(m) == {"scenario", "definitions", "controllers", "door_events", "reductions_pct", "paper_pct",
-                      "secondary_reductions_pct", "preview_reductions_pct", "compare_with_paper", "information"}
+                      "secondary_reductions_pct", "preview_reductions_pct", "comfort_reductions_pct", "compare_with_paper",
+                      "information"}
     assert m["compare_with_paper"] is False  # only the caller knows the scenario is the paper's
     assert m["information"] == "full"  # runs without custom_data information read the full state
     assert m["paper_pct"] == PAPER_PCT
