@@ -41,7 +41,7 @@ def run_closed_loop(controller_name: str, vehicle: Any, scenario: Any,
 
     ``record_plant`` (opt-in) is called with the simulator at t = 0 and after every step; the
     result lists what it returned as ``plant_records``. For analyses that must match a recorded
-    run, ``ev_climate_ros.conversions.published_messages`` records what the plant node publishes
+    run, ``ev_climate_ros.conversions.published_fields`` records what the plant node publishes
     (this package builds no ROS messages).
     """
     if information not in INFORMATION_MODES:

@@ -23,7 +23,7 @@ from .topics import STATE_KINDS
 
 __all__ = [
     "STATE_MESSAGE_TYPES", "FRAME_ID", "to_time", "to_seconds", "stamp_ns", "all_finite",
-    "plant_messages", "energy_message", "published_messages", "observation_from_messages", "coolant_command",
+    "plant_messages", "energy_message", "published_messages", "published_fields", "PUBLISHED_MESSAGE_TYPES", "observation_from_messages", "coolant_command",
     "airflow_command",
     "coolant_flows", "airflow_flows", "StepAssembler", "measurements_message", "measurements_from_message",
     "estimate_message", "estimated_state",
@@ -59,64 +59,74 @@ def all_finite(*values: float) -> bool:
 
 
 # ---------------------------------------------------------------------------- plant state
-def plant_messages(sim) -> tuple[CabinState, CoolantState, BatteryState, VehicleState]:
-    """The four state messages of the simulator's current step (``sim``: PlantSimulator)."""
+#: Message type of each entry of ``published_fields`` (state kinds, then the energy split).
+PUBLISHED_MESSAGE_TYPES: tuple[type, ...] = (*STATE_MESSAGE_TYPES.values(), EnergyState)
+
+
+def published_fields(sim) -> tuple[int, tuple[dict, ...]]:
+    """What the plant node publishes for the simulator's current step (``sim``: PlantSimulator)
+    without building messages: the stamp [ns] and each message's fields (header excluded) as its
+    receiver reads them, in ``PUBLISHED_MESSAGE_TYPES`` order. The messages are built from these.
+    The recorder of ``run_closed_loop(..., record_plant=published_fields)`` (sweeps)."""
     x, u, y = sim.x, sim.u, sim.outputs()
     obs = sim.observation()
-    stamp = to_time(sim.t_s)
-    cabin = CabinState(
-        section_temperature_c=[float(v) for v in x[_SECTIONS]],
-        interior_temperature_c=[float(v) for v in x[_INTERIOR]],
+    cabin = dict(
+        section_temperature_c=x[_SECTIONS].copy(),
+        interior_temperature_c=x[_INTERIOR].copy(),
         mean_air_temperature_c=y["t_cab_c"],
         body_temperature_c=float(x[_X("t_cb")]),
         heated_air_temperature_c=float(x[_X("t_ha")]),
         ambient_temperature_c=obs.ambient_c,
-        section_airflow_kg_s=[float(v) for v in u[INPUT.slice("airflow")]],
-        door_heat_loss_w=[max(0.0, y[name]) for name in OUTPUT.groups["q_door"]],
-        occupants=list(obs.occupants),
+        section_airflow_kg_s=u[INPUT.slice("airflow")].copy(),
+        door_heat_loss_w=np.array([max(0.0, y[name]) for name in OUTPUT.groups["q_door"]]),
+        occupants=np.asarray(obs.occupants, np.uint8),
         door_open=list(obs.door_open),
     )
-    coolant = CoolantState(
+    coolant = dict(
         tc1_c=float(x[_X("tc1")]), tc2_c=float(x[_X("tc2")]), tc3_c=float(x[_X("tc3")]),
         tc4_c=float(x[_X("tc4")]), battery_flow_kg_s=float(u[INPUT.index("m_b")]),
         cabin_flow_kg_s=float(u[INPUT.index("m_c")]),
         heat_pump_heat_w=y["q_heater_w"], heat_pump_electric_power_w=y["p_heater_elec_w"],
         heat_pump_cop=y["cop"],
     )
-    battery = BatteryState(
+    battery = dict(
         temperature_c=float(x[_X("t_bat")]), soc=float(x[_X("soc")]), current_a=y["i_bat_a"],
         voltage_v=y["v_bat_v"], power_w=y["p_bat_w"], joule_heat_w=y["p_joule_w"],
     )
-    vehicle = VehicleState(
+    vehicle = dict(
         speed_m_s=obs.speed_m_s, traction_power_w=obs.traction_power_w, hvac_power_w=y["p_hvac_elec_w"],
         distance_m=sim.distance_m, traction_energy_j=sim.energy["traction_electric"],
         hvac_energy_j=sim.energy["hvac_electric"],
     )
-    for msg in (cabin, coolant, battery, vehicle):
-        msg.header.stamp = stamp
-        msg.header.frame_id = FRAME_ID
-    return cabin, coolant, battery, vehicle
-
-
-def energy_message(sim) -> EnergyState:
-    """The HVAC power split and heater heats of the simulator's current step (``sim``: PlantSimulator)."""
-    y = sim.outputs()
-    msg = EnergyState(
+    energy = dict(
         heat_pump_electric_power_w=y["p_heat_pump_elec_w"], ptc_electric_power_w=y["p_ptc_elec_w"],
         blower_electric_power_w=y["p_blower_elec_w"], pump_electric_power_w=y["p_pump_elec_w"],
         heat_pump_heat_w=y["q_heat_pump_w"], ptc_heat_w=y["q_ptc_w"],
         door_heat_loss_energy_j=sim.energy["door_loss"],
     )
-    msg.header.stamp = to_time(sim.t_s)
-    msg.header.frame_id = FRAME_ID
-    return msg
+    return int(round(sim.t_s * 1e9)), (cabin, coolant, battery, vehicle, energy)
 
 
 def published_messages(sim) -> tuple[CabinState, CoolantState, BatteryState, VehicleState, EnergyState]:
     """What the plant node publishes for the simulator's current step: the four state messages
-    (``STATE_KINDS`` order), then the energy split. The recorder of
-    ``run_closed_loop(..., record_plant=published_messages)``."""
-    return (*plant_messages(sim), energy_message(sim))
+    (``STATE_KINDS`` order), then the energy split (stamped with simulated time)."""
+    _ns, fields = published_fields(sim)
+    stamp = to_time(sim.t_s)
+    msgs = tuple(kind(**f) for kind, f in zip(PUBLISHED_MESSAGE_TYPES, fields))
+    for msg in msgs:
+        msg.header.stamp = stamp
+        msg.header.frame_id = FRAME_ID
+    return msgs
+
+
+def plant_messages(sim) -> tuple[CabinState, CoolantState, BatteryState, VehicleState]:
+    """The four state messages of the simulator's current step (``sim``: PlantSimulator)."""
+    return published_messages(sim)[:len(STATE_KINDS)]
+
+
+def energy_message(sim) -> EnergyState:
+    """The HVAC power split and heater heats of the simulator's current step (``sim``: PlantSimulator)."""
+    return published_messages(sim)[-1]
 
 
 def _state_vector(*, coolant_c: Sequence[float], heated_air_c: float, sections_c: Sequence[float],

@@ -2,9 +2,10 @@
 
 The case study analyses bags; a sweep runs many closed loops without ROS. Both feed the *same*
 metric code (:mod:`ev_climate_tools.metrics`), and the plant series here are built from the very
-messages the plant node would publish (``ev_climate_ros.conversions.published_messages``,
-recorded by ``run_closed_loop(..., record_plant=published_messages)``): one sample at t = 0
-and one after every step, stamped with simulated time. Door changes are announced as the plant
+fields the plant node publishes (``ev_climate_ros.conversions.published_fields``, recorded by
+``run_closed_loop(..., record_plant=published_fields)``, the values its messages are built from;
+``published_messages`` records the messages themselves, also accepted): one sample at t = 0 and
+one after every step, stamped with simulated time. Door changes are announced as the plant
 node does (open with 0 boarding, close with the boarding count, each at its own time); status
 series hold one sample per answered step, as the controllers publish. ``custom_data`` is what the
 case study's bags carry (``ev_climate_tools.graph.bag_custom_data``), so the range figures use the
@@ -26,13 +27,21 @@ from .trajectory import DoorChange, RunData, Series, build_series
 _MESSAGE_ATTRS = (*STATE_KINDS, "energy")
 
 
-def _message_fields(msg: Any) -> dict[str, Any]:
+def message_fields(msg: Any) -> dict[str, Any]:
     """An rclpy message's fields (header excluded), as the bag reader yields them."""
     return {name: getattr(msg, name) for name in msg.get_fields_and_field_types() if name != "header"}
 
 
 def _stamp_ns(msg: Any) -> int:
     return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+def _as_fields(step: Any) -> tuple[int, tuple[dict[str, Any], ...]]:
+    """One recorded step as (stamp [ns], field mappings): from ``published_fields`` as it is, from
+    ``published_messages`` read like a bag."""
+    if len(step) == 2 and isinstance(step[0], int):
+        return step
+    return _stamp_ns(step[0]), tuple(message_fields(m) for m in step)
 
 
 def door_changes(scenario: Any) -> list[DoorChange]:
@@ -46,18 +55,19 @@ def door_changes(scenario: Any) -> list[DoorChange]:
 
 def run_data_from_closed_loop(run: dict[str, Any], controller: str, vehicle: Any, scenario: Any,
                               tuning: dict[str, Any] | None = None, information: str = "full") -> RunData:
-    """RunData of one ``run_closed_loop(..., record_plant=published_messages)`` result.
+    """RunData of one ``run_closed_loop(..., record_plant=published_fields)`` (or
+    ``published_messages``) result.
 
     Raises:
         ValueError: the closed loop was run without ``record_plant`` (no plant messages).
     """
     if "plant_records" not in run:
-        raise ValueError("the closed loop was run without record_plant=published_messages (no plant messages to analyse)")
-    published = run["plant_records"]
+        raise ValueError("the closed loop was run without record_plant=published_fields (no plant messages to analyse)")
+    published = [_as_fields(step) for step in run["plant_records"]]
+    stamps = [ns for ns, _fields in published]
     series: dict[str, Series] = {}
     for k, attr in enumerate(_MESSAGE_ATTRS):
-        msgs = [step[k] for step in published]
-        series[attr] = build_series([_stamp_ns(m) for m in msgs], [_message_fields(m) for m in msgs])
+        series[attr] = build_series(stamps, [fields[k] for _ns, fields in published])
     t_steps = np.asarray(run["t"], float)
     status: dict[str, Series] = {}
     for layer in ("upper", "lower", "rule"):

@@ -100,7 +100,7 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     """
     from ev_climate_mpc.closed_loop import run_closed_loop
     from ev_climate_plant.vehicle_params import VehicleParams
-    from ev_climate_ros.conversions import published_messages
+    from ev_climate_ros.conversions import published_fields
 
     from .metrics import controller_metrics, round_floats
     from .run_data import run_data_from_closed_loop
@@ -114,7 +114,7 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
         folder = Path(tempfile.gettempdir()) / "ev_climate_sweep_cycles"
         scenario = sampled.materialize(folder)
         vehicle = VehicleParams.model_validate({**task["vehicle"], **sampled.vehicle})
-        run = run_closed_loop(task["controller"], vehicle, scenario, record_plant=published_messages, **task["tuning"])
+        run = run_closed_loop(task["controller"], vehicle, scenario, record_plant=published_fields, **task["tuning"])
         data = run_data_from_closed_loop(run, task["controller"], vehicle, scenario, task["tuning"])
         head, _events = controller_metrics(data, window_s=float(task["window_s"]))
         row["metrics"] = round_floats(head)

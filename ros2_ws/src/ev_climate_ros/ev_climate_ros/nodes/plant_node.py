@@ -35,7 +35,7 @@ from ev_climate_plant.loading import load_scenario, load_vehicle_params
 from ev_climate_plant.simulator import PlantSimulator
 from ev_climate_plant.validation import Expected, documented
 from ev_climate_ros.conversions import (
-    FRAME_ID, airflow_flows, all_finite, coolant_flows, energy_message, measurements_message, plant_messages, stamp_ns,
+    FRAME_ID, airflow_flows, all_finite, coolant_flows, measurements_message, published_messages, stamp_ns,
     to_time,
 )
 from ev_climate_ros.qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, DOOR_QOS, EVENT_QOS, STATE_QOS
@@ -205,13 +205,13 @@ class PlantNode(Node):
             self._finish()
 
     def _publish_step(self) -> None:
-        cabin, coolant, battery, vehicle = plant_messages(self.sim)
+        cabin, coolant, battery, vehicle, energy = published_messages(self.sim)
         self.pub["clock"].publish(Clock(clock=cabin.header.stamp))
         self.publish_door_changes()
         for name, msg in (("cabin", cabin), ("coolant", coolant), ("battery", battery), ("vehicle", vehicle)):
             self.pub[name].publish(msg)
         self.pub["measurements"].publish(measurements_message(self.sim.measurements()))
-        self.pub["energy"].publish(energy_message(self.sim))
+        self.pub["energy"].publish(energy)
         self._published_wall = time.monotonic()
         if self.counters["steps"] % 60 == 0:
             self._publish_diagnostics()
