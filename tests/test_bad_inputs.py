@@ -40,8 +40,8 @@ from ev_climate_ros.isolation import isolated_environ, lease_domain_id
 from ev_climate_ros.nodes.plant_node import PlantNode
 from ev_climate_ros.topics import SERVICES
 
-from closed_loop_bags import write_closed_loop_bag
-from scenarios import write_scenario
+from ev_climate_testing.closed_loop_bags import write_closed_loop_bag
+from ev_climate_testing.scenario_files import write_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Commands run at once: one per core of a 2-core machine.

@@ -28,8 +28,8 @@ from ev_climate_ros.conversions import stamp_ns
 from ev_climate_ros.qos import COMMAND_QOS
 from ev_climate_ros.topics import STATE_KINDS, TOPICS
 
-from bag_probe import flushed_cabin_steps
-from scenarios import write_scenario
+from ev_climate_testing.bag_probe import flushed_cabin_steps
+from ev_climate_testing.scenario_files import write_scenario
 
 CONTROLLERS = tuple(CONTROLLER_LAYERS)  # run-case-study runs every registered controller by default
 PLANT_STATE_TOPICS = tuple(TOPICS[kind] for kind in STATE_KINDS)

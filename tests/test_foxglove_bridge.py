@@ -16,7 +16,7 @@ from ev_climate_bag.message_definitions import full_definition
 from ev_climate_bag.recorder_node import message_class
 from ev_climate_msgs.msg import CabinState
 
-from launcher_helpers import alive, pids, read_until_ready, start_graph
+from ev_climate_testing.launcher_process import alive, pids, read_until_ready, start_graph
 
 LAYOUT = Path(__file__).resolve().parents[1] / "ros2_ws/src/ev_climate_tools/config/foxglove_case_study.json"
 TOPIC_TYPES = {"/plant/cabin": "ev_climate_msgs/msg/CabinState", "/plant/coolant": "ev_climate_msgs/msg/CoolantState",

@@ -10,8 +10,8 @@ from mcap.reader import make_reader
 
 from ev_climate_ros.topics import STATE_KINDS, TOPICS
 
-from launcher_helpers import LAUNCHER, alive, pids as _pids, read_until_ready, start_graph
-from scenarios import write_scenario
+from ev_climate_testing.launcher_process import LAUNCHER, alive, pids as _pids, read_until_ready, start_graph
+from ev_climate_testing.scenario_files import write_scenario
 
 def _counts(bag: Path) -> dict[str, int]:
     with open(bag / f"{bag.name}_0.mcap", "rb") as f:

@@ -18,8 +18,8 @@ from ev_climate_ros.nodes.controller_node import ControllerNode
 from ev_climate_ros.conversions import stamp_ns
 from ev_climate_ros.topics import STATE_KINDS, TOPICS
 
-from graph_helpers import spinning
-from scenarios import write_scenario
+from ev_climate_testing.executors import spinning
+from ev_climate_testing.scenario_files import write_scenario
 
 DURATION_S, DOOR_AT_S, DOOR_S = 100.0, 30.0, 20.0
 STEPS = int(DURATION_S) + 1

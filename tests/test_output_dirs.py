@@ -16,9 +16,9 @@ from mcap.reader import make_reader
 
 from ev_climate_bag.outputs import MARKER, read_marker
 
-from bag_probe import flushed_cabin_steps
-from launcher_helpers import LAUNCHER
-from scenarios import write_scenario
+from ev_climate_testing.bag_probe import flushed_cabin_steps
+from ev_climate_testing.launcher_process import LAUNCHER
+from ev_climate_testing.scenario_files import write_scenario
 
 CASE_STUDY = [sys.executable, "-m", "ev_climate_tools.case_study"]
 REPORT = [sys.executable, "-m", "ev_climate_tools.report"]

@@ -33,8 +33,8 @@ from ev_climate_ros.qos import COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS
 from ev_climate_ros.runtime import READY_KEY
 from ev_climate_ros.topics import TOPICS
 
-from graph_helpers import spinning
-from scenarios import write_scenario
+from ev_climate_testing.executors import spinning
+from ev_climate_testing.scenario_files import write_scenario
 
 # The test controller's normal commands: inside every limit and unlike the safe default.
 GOOD_COOLANT = [0.10, 0.25]                # [kg/s] battery, cabin branch

@@ -14,7 +14,7 @@ from ev_climate_ros.nodes.plant_node import PlantNode
 from ev_climate_ros.qos import COMMAND_QOS, DOOR_QOS, STATE_QOS
 from ev_climate_ros.topics import TOPICS
 
-from scenarios import write_scenario
+from ev_climate_testing.scenario_files import write_scenario
 
 
 class ConstantController(Node):

@@ -18,7 +18,7 @@ from ev_climate_msgs.srv import SetCabinSetpoint, SetDoor
 from ev_climate_ros.nodes.plant_node import PlantNode
 from ev_climate_ros.topics import SERVICES, TOPICS
 
-from scenarios import write_scenario
+from ev_climate_testing.scenario_files import write_scenario
 
 
 def _decoded(bag: Path, topic: str, msg_type: type) -> list:

@@ -43,8 +43,8 @@ from ev_climate_tools.case_study import Child, ClockWatcher
 from ev_climate_tools.graph import NodeSpec, plant_node
 from ev_climate_bag.recorder_node import Recorder
 
-from graph_helpers import spinning
-from scenarios import write_scenario
+from ev_climate_testing.executors import spinning
+from ev_climate_testing.scenario_files import write_scenario
 
 SAFE_COOLANT = [0.05, 0.15]  # the plant's documented safe default [kg/s]
 

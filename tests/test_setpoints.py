@@ -18,8 +18,8 @@ from ev_climate_ros.conversions import STATE_MESSAGE_TYPES, plant_messages
 from ev_climate_ros.qos import COMMAND_QOS, EVENT_QOS, STATE_QOS
 from ev_climate_ros.topics import TOPICS
 
-from graph_helpers import spinning
-from scenarios import write_scenario
+from ev_climate_testing.executors import spinning
+from ev_climate_testing.scenario_files import write_scenario
 
 # (value, refused?) in the order published; the scenario's ambient is 12 degC, its set point 23 degC.
 SEQUENCE = [(80.0, True), (80.0, True), (math.nan, True), (math.inf, True), (11.0, True), (24.0, False)]

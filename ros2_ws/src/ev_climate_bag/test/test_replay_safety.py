@@ -99,7 +99,7 @@ def test_as_fast_as_possible_into_a_slow_shallow_reader_in_another_process_loses
         tmp_path: Path, domain_id: int) -> None:
     make_answered_bag(tmp_path / 'bag')
     env = isolated_environ(domain_id)
-    reader = subprocess.Popen([sys.executable, str(Path(__file__).with_name('answering_reader.py')),
+    reader = subprocess.Popen([sys.executable, '-m', 'ev_climate_testing.answering_reader',
                                '--topics', *TOPICS, '--answer', ANSWER, '--depth', str(READER_DEPTH),
                                '--work-s', '0.0005'], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True)

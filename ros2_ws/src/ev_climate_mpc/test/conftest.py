@@ -1,18 +1,13 @@
-"""Fixtures of the ev_climate_mpc tests (helpers live in mpc_scenarios.py)."""
+"""Fixtures of the ev_climate_mpc tests (their scenarios: ev_climate_testing.scenarios)."""
 from __future__ import annotations
 
 import gc
-import sys
-from pathlib import Path
 
 import pytest
 
-# The repository root has its own tests/conftest.py; make this folder's helpers importable.
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from ev_climate_plant.loading import load_vehicle_params  # noqa: E402
-from ev_climate_mpc.ocp.pool import OCP_POOL  # noqa: E402
-from mpc_scenarios import FAST, short_scenario  # noqa: E402
+from ev_climate_mpc.ocp.pool import OCP_POOL
+from ev_climate_plant.loading import load_vehicle_params
+from ev_climate_testing.scenarios import FAST, short_scenario
 
 
 @pytest.fixture(scope="session")

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mpc_scenarios import DOOR_OPEN_S, FAST, short_scenario
+from ev_climate_testing.scenarios import DOOR_OPEN_S, FAST, short_scenario
 from ev_climate_mpc.closed_loop import run_closed_loop
 from ev_climate_mpc.registry import CONTROLLER_LAYERS
 from ev_climate_mpc.lower_ocp import LowerParams

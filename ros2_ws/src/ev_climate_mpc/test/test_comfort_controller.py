@@ -23,7 +23,7 @@ from ev_climate_plant.scenario import ComfortInputs
 from ev_climate_plant.simulator import PlantSimulator, start_observation
 from ev_climate_plant.thermal_comfort import air_speed_m_s, mean_radiant_c, pmv_ppd
 from ev_climate_plant.validation import ConfigError
-from mpc_scenarios import DOOR_DURATION_S, DOOR_OPEN_S, FAST
+from ev_climate_testing.scenarios import DOOR_DURATION_S, DOOR_OPEN_S, FAST
 
 _SECTIONS, _INTERIOR, _SHELL = STATE.slice("sections"), STATE.slice("interior"), STATE.index("t_cb")
 _AIR = INPUT.slice("airflow")

@@ -6,7 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from mpc_scenarios import FAST, short_scenario
+from ev_climate_testing.scenarios import FAST, short_scenario
 from ev_climate_mpc.closed_loop import run_closed_loop
 from ev_climate_mpc.estimator import EstimatorParams, StateEstimator, first_guess
 from ev_climate_mpc.registry import make_estimator, make_layer

@@ -14,8 +14,8 @@ from ev_climate_mpc.ocp.spec import QP_FAILED, SolverOptions
 from ev_climate_mpc.upper_layer import UpperLayer
 from ev_climate_mpc.upper_ocp import UpperOcp, UpperParams
 from ev_climate_plant.simulator import PlantSimulator
-from mpc_scenarios import FAST
-from recorded_qps import TIGHT, recorded_qps
+from ev_climate_testing.scenarios import FAST
+from ev_climate_testing.recorded_qps import TIGHT, recorded_qps
 
 UPPER = UpperParams(**FAST["upper"])
 

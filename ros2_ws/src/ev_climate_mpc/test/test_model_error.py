@@ -8,7 +8,7 @@ from ev_climate_mpc.closed_loop import run_closed_loop
 from ev_climate_plant.scenario import Scenario
 from ev_climate_plant.simulator import PlantSimulator
 from ev_climate_plant.vehicle_params import plant_vehicle
-from mpc_scenarios import FAST, short_scenario
+from ev_climate_testing.scenarios import FAST, short_scenario
 
 #: Overrides that change the upper predictor's very first prediction (interior coupling) and the door.
 OVERRIDES = {"door_flow_factor": 0.25, "interior_ua_w_k": 200.0}

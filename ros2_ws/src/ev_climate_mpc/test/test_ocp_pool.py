@@ -11,7 +11,7 @@ from ev_climate_mpc.lower_ocp import LowerOcp, LowerParams
 from ev_climate_mpc.ocp.pool import OCP_POOL, OcpPool, build_key
 from ev_climate_mpc.upper_ocp import UpperOcp, UpperParams
 
-from mpc_scenarios import FAST
+from ev_climate_testing.scenarios import FAST
 
 
 def test_a_later_layer_takes_the_built_ocp_and_two_live_layers_never_share(vehicle, scenario) -> None:
@@ -72,7 +72,7 @@ def test_the_pool_keeps_a_bounded_number_of_keys() -> None:
 
 
 def test_an_ocp_that_failed_a_solve_is_not_lent_again(vehicle, scenario) -> None:
-    from recorded_qps import recorded_qps
+    from ev_climate_testing.recorded_qps import recorded_qps
 
     gc.collect()
     OCP_POOL.clear()

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from closed_loop_bags import write_closed_loop_bag
+from ev_climate_testing.closed_loop_bags import write_closed_loop_bag
 
 from ev_climate_plant.loading import load_vehicle_params
 from ev_climate_plant.scenario import Scenario

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from closed_loop_bags import write_closed_loop_bag
+from ev_climate_testing.closed_loop_bags import write_closed_loop_bag
 from matplotlib.figure import Figure
 
 from ev_climate_plant.loading import load_vehicle_params

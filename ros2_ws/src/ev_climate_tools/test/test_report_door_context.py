@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from closed_loop_bags import write_closed_loop_bag
+from ev_climate_testing.closed_loop_bags import write_closed_loop_bag
 
 from ev_climate_plant.loading import load_vehicle_params
 from ev_climate_plant.scenario import Scenario

@@ -17,11 +17,11 @@ TIGHT = SolverOptions(qp_tol=1e-10, hpipm_mode="robust", qp_iter_max=100)
 @lru_cache(maxsize=1)
 def recorded_qps() -> dict[str, list[tuple[np.ndarray, np.ndarray, bool]]]:
     """``{"upper": [(w, p, door_open), ...], "lower": [...]}`` from one hierarchical loop with
-    the tests' short upper horizon (``mpc_scenarios.FAST``), default solvers."""
+    the tests' short upper horizon (``ev_climate_testing.scenarios.FAST``), default solvers."""
     from ev_climate_mpc.registry import make_controller
     from ev_climate_plant.loading import load_vehicle_params
     from ev_climate_plant.simulator import PlantSimulator
-    from mpc_scenarios import FAST, short_scenario
+    from .scenarios import FAST, short_scenario
 
     vehicle, scenario = load_vehicle_params(), short_scenario()
     sim = PlantSimulator(vehicle, scenario)

@@ -1,4 +1,4 @@
-"""Helpers of the tests that start scripts/graph as a process and read what it prints."""
+"""scripts/graph as a child process: start it, read up to its readiness, the pids it printed, which still run."""
 from __future__ import annotations
 
 import re

@@ -1,4 +1,4 @@
-"""Helpers shared by the integration tests that put real nodes on one executor."""
+"""Real nodes spinning on one executor in the test's process, destroyed on exit."""
 from __future__ import annotations
 
 import contextlib

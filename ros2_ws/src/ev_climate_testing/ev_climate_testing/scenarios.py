@@ -1,4 +1,4 @@
-"""Test helpers: a short, warm scenario with an early door event."""
+"""Short warm ``Scenario`` objects for the pure closed loops (door 4 open 60-80 s) and the tests' upper horizon."""
 from __future__ import annotations
 
 from ev_climate_plant.loading import load_scenario, load_vehicle_params

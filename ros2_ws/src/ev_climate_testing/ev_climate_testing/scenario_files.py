@@ -1,4 +1,4 @@
-"""Short scenarios for integration tests, written as YAML files like a user would."""
+"""Short warm scenarios for the graph tests, written as YAML files like a user would."""
 from __future__ import annotations
 
 from pathlib import Path
