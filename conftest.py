@@ -1,16 +1,18 @@
 """Fixtures and test tiers shared by every test directory (tests/ and ros2_ws/src/*/test).
 
-Tiers (markers registered in pyproject.toml):
+Tiers (markers registered in pyproject.toml); every test is either ``integration`` or ``pure``:
 
 - ``integration``: creates an rclpy Context, talks DDS or starts a graph of processes.
-  Applied to every test in ``tests/`` (that directory holds the cross-package graph
-  tests), to every test using the ``ros_context`` / ``domain_id`` fixtures, and by
-  explicit marks elsewhere. A test without the mark that calls ``rclpy.init`` fails,
-  so the pure tier cannot silently start DDS.
-- ``slow``: pure but takes seconds each: the tests using the ``runs`` fixture (three
+  Applied to every test using the ``ros_context`` / ``domain_id`` fixtures, to every test
+  in ``tests/`` (that directory holds the cross-package graph tests) not marked ``pure``,
+  and by explicit marks elsewhere. A test without the mark that calls ``rclpy.init``
+  fails, so the pure tier cannot silently start DDS.
+- ``pure``: every other test, wherever it lives (in ``tests/`` by an explicit mark).
+- ``slow``: pure but takes seconds each: the tests using the ``runs`` fixture (the
   closed loops of ev_climate_mpc/test/conftest.py), and explicit marks.
 
-``scripts/test -m "not integration"`` runs the pure tests; ``scripts/test`` runs all.
+``scripts/test -m "not integration and not slow"`` is the fast tier, ``-m pure`` (the same as
+``-m "not integration"``) the pure tier; ``scripts/test`` runs all.
 """
 
 from __future__ import annotations
@@ -31,11 +33,18 @@ _SLOW_FIXTURES = frozenset({'runs'})
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Mark the tiers: integration (tests/ and ROS context fixtures), slow (long fixtures)."""
+    """Mark the tiers: integration (ROS context fixtures, tests/ unless marked pure) or pure;
+    slow (long fixtures). A test marked pure that uses a ROS context is refused."""
     for item in items:
         fixtures = set(getattr(item, 'fixturenames', ()))
-        if _GRAPH_TEST_DIR in Path(str(item.path)).resolve().parents or _CONTEXT_FIXTURES & fixtures:
+        marked_pure = item.get_closest_marker('pure') is not None
+        if marked_pure and (_CONTEXT_FIXTURES & fixtures or item.get_closest_marker('integration')):
+            raise pytest.UsageError(f'{item.nodeid} is marked pure but uses a ROS context or is marked integration')
+        in_graph_tests = _GRAPH_TEST_DIR in Path(str(item.path)).resolve().parents
+        if _CONTEXT_FIXTURES & fixtures or (in_graph_tests and not marked_pure):
             item.add_marker(pytest.mark.integration)
+        elif item.get_closest_marker('integration') is None:
+            item.add_marker(pytest.mark.pure)
         if _SLOW_FIXTURES & fixtures:
             item.add_marker(pytest.mark.slow)
 

@@ -477,6 +477,7 @@ def test_a_bad_input_is_one_line_with_its_exit_code_and_nothing_is_written(c: Ca
     assert outcome.after == outcome.before, f"written: {sorted(set(outcome.after) ^ set(outcome.before))}"
 
 
+@pytest.mark.pure
 def test_the_battery_covers_every_command_of_scripts() -> None:
     """A new script gets cases here: the entry point of every shim in scripts/ (but the setup,
     test and activate helpers) has at least one."""

@@ -9,6 +9,7 @@ import socket
 import struct
 from pathlib import Path
 
+import pytest
 import websockets
 from rclpy.serialization import deserialize_message
 
@@ -70,6 +71,7 @@ def test_a_websocket_client_receives_the_live_cabin_state() -> None:
     assert graph.returncode == 130 and alive(pids(seen)) == []
 
 
+@pytest.mark.pure
 def test_layout_plots_only_fields_that_exist() -> None:
     layout = json.loads(LAYOUT.read_text())
     paths = [p["value"] for panel in layout["configById"].values() for p in panel.get("paths", [])]

@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from mcap.reader import make_reader
 
 from ev_climate_ros.topics import STATE_KINDS, TOPICS
@@ -68,6 +69,8 @@ def test_interrupt_stops_every_node_and_exits_130(tmp_path: Path) -> None:
     assert alive(_pids(seen)) == []
 
 
+@pytest.mark.pure
+@pytest.mark.slow  # a node process (it prints its help before rclpy.init)
 def test_node_help_lists_every_parameter_with_its_unit_and_exits_0() -> None:
     from ev_climate_ros.nodes.plant_node import PlantParameters
 

@@ -75,6 +75,7 @@ def test_every_message_type_round_trips_between_two_nodes(ros_context) -> None:
         assert received[name] == msg, name
 
 
+@pytest.mark.pure
 @pytest.mark.parametrize("msg_type", [CabinState, CoolantState, BatteryState, VehicleState, DoorEvent,
                                       CoolantFlowCommand, SectionAirflowCommand, ControllerStatus])
 def test_every_step_message_carries_a_header(msg_type) -> None:
@@ -82,6 +83,7 @@ def test_every_step_message_carries_a_header(msg_type) -> None:
     assert msg_type.get_fields_and_field_types()["header"] == "std_msgs/Header"
 
 
+@pytest.mark.pure
 def test_every_message_field_states_its_unit() -> None:
     """Each field line of every .msg ends with a comment that gives a unit in brackets, or [-]."""
     from pathlib import Path

@@ -112,6 +112,7 @@ def test_a_layer_in_measured_mode_subscribes_to_no_plant_state(ros_context, wait
     assert subscribed - reads <= {TOPICS["setpoint"], TOPICS["door_schedule"]}
 
 
+@pytest.mark.pure
 def test_a_measured_study_has_its_own_default_folder_and_records_the_mode() -> None:
     from ev_climate_tools.case_study import DEFAULT_ROOT, DEFAULT_RUN, make_plan, parse_args
 

@@ -45,6 +45,7 @@ def _run(rho: float):
     return u, t_cab
 
 
+@pytest.mark.pure
 @pytest.mark.slow
 def test_the_rate_penalty_cuts_valve_chatter_without_losing_tracking():
     assert UpperParams().rho > OLD_RHO

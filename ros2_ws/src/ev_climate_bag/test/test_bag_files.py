@@ -202,6 +202,7 @@ def run_cli(*args: str) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, cwd=PKG_ROOT, timeout=60)
 
 
+@pytest.mark.slow  # runs the command as a process
 def test_recover_cli_errors_are_one_line_exit_2(bag, tmp_path):
     bag_dir, _ = bag
     missing = run_cli(str(tmp_path / 'nope'), str(tmp_path / 'out'))

@@ -76,6 +76,7 @@ def test_a_whole_topic_gives_one_panel_per_numeric_field(bag: Path) -> None:
     assert '/control/status.solve_time_s' in [p.spec for p in status]
 
 
+@pytest.mark.slow  # runs the command as a process
 def test_the_cli_writes_a_png_and_replaces_only_its_own(bag: Path, tmp_path: Path,
                                                        capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / 'cabin.png'
@@ -97,6 +98,7 @@ def test_the_cli_writes_a_png_and_replaces_only_its_own(bag: Path, tmp_path: Pat
                                         "(expected one of"),
     ('/control/status.layer', "'layer' is not a numeric field of ev_climate_msgs/msg/ControllerStatus"),
 ])
+@pytest.mark.slow  # runs the command as a process
 def test_bad_fields_are_one_line_and_exit_2(bag: Path, tmp_path: Path, spec: str, message: str) -> None:
     out = tmp_path / 'x.png'
     result = subprocess.run([sys.executable, '-m', 'ev_climate_bag.bag_plot', str(bag), spec, '--out', str(out)],

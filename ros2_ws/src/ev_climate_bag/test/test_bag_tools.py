@@ -138,6 +138,7 @@ def assert_refused_as_corrupt(result: subprocess.CompletedProcess, prog: str, ba
     assert result.stdout == ''
 
 
+@pytest.mark.slow  # runs the command as a process
 def test_a_flipped_byte_in_a_message_is_refused_by_bag_to_csv_nothing_written(tmp_path: Path) -> None:
     make_bag(tmp_path / 'bag')
     damaged = flip_door_flag(tmp_path / 'bag')
@@ -183,6 +184,7 @@ def setpoint(cabin_c: float, sec: int) -> CabinSetpoint:
     return msg
 
 
+@pytest.mark.slow  # runs the command as a process (three times)
 def test_echo_once_from_a_bag_prints_the_last_sample_of_a_latched_topic(tmp_path: Path) -> None:
     with BagWriter(tmp_path / 'bag') as writer:
         writer.add_topic(TOPICS['setpoint'], 'ev_climate_msgs/msg/CabinSetpoint', [profile_to_dict(EVENT_QOS)])

@@ -62,6 +62,7 @@ def test_lower_layer_reports_slack_and_returns_to_nominal(runs, vehicle, scenari
     np.testing.assert_allclose(air[-1], nominal_airflow(vehicle, scenario), atol=1e-12)
 
 
+@pytest.mark.slow  # a closed loop
 def test_lower_layer_never_solves_without_door_events(vehicle):
     s = short_scenario(duration_s=80.0, door=False)
     r = run_closed_loop("hierarchical", vehicle, s, **FAST)

@@ -141,6 +141,7 @@ def test_refused_and_stale_measurements(vehicle) -> None:
         StateEstimator(vehicle, scenario).reject(0.0)
 
 
+@pytest.mark.slow  # builds and compares the filter's and the plant's CasADi models
 def test_the_filter_model_is_the_plant_model(vehicle) -> None:
     """Without correction (no measurements after the first) the prediction is the plant's own
     step: the one model of the physics, at the estimator's RK4 substep."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 
 from ev_climate_mpc.fallback import SAFE_RULE, SHIFTED_PLAN
 from ev_climate_mpc.ocp.spec import QP_FAILED, SolveResult, SolverOptions
@@ -62,6 +63,7 @@ def test_safe_rule_uses_the_tuned_rule_parameters(vehicle, scenario):
     np.testing.assert_array_equal(layer.core.chain.snapshot().next_target(obs)[0], expected)
 
 
+@pytest.mark.slow  # solves an infeasible OCP to its iteration limit
 def test_infeasible_hard_bounds_fail_without_exception(vehicle, scenario):
     """Hard state bounds that the plant cannot meet: every solve fails, safe rule is used."""
     params = PARAMS.updated({"cabin_min_c": 60.0, "cabin_max_c": 60.0})
@@ -98,6 +100,7 @@ def test_status_publishes_the_solve_it_reports(vehicle, scenario):
     assert (st.solver_status, st.max_slack, st.constraint_violation, st.cost) == ("rti_step", 0.3, 0.04, 3.5)
 
 
+@pytest.mark.slow  # solves both layers' OCPs
 def test_warm_up_solve_leaves_nothing_behind(vehicle, scenario):
     """The throwaway solve at construction keeps no counter, plan or warm start: the layers'
     first real solves equal those of OCPs built without it, to the bit."""

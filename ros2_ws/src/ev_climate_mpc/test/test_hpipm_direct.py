@@ -14,8 +14,10 @@ from ev_climate_mpc.ocp.spec import QP_FAILED, SolverOptions
 from ev_climate_mpc.upper_layer import UpperLayer
 from ev_climate_mpc.upper_ocp import UpperOcp, UpperParams
 from ev_climate_plant.simulator import PlantSimulator
-from ev_climate_testing.scenarios import FAST
 from ev_climate_testing.recorded_qps import TIGHT, recorded_qps
+from ev_climate_testing.scenarios import FAST
+
+pytestmark = pytest.mark.slow  # the QPs of a hierarchical closed loop, solved on both paths and compiled
 
 UPPER = UpperParams(**FAST["upper"])
 

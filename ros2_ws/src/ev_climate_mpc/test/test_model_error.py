@@ -3,6 +3,7 @@ controllers predict with the nominal vehicle."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from ev_climate_mpc.closed_loop import run_closed_loop
 from ev_climate_plant.scenario import Scenario
@@ -18,6 +19,7 @@ def _with_plant(scenario: Scenario, overrides: dict) -> Scenario:
     return Scenario.model_validate({**scenario.model_dump(), "plant": overrides})
 
 
+@pytest.mark.slow  # a closed loop
 def test_plant_runs_the_overrides_while_the_predictors_keep_the_nominal_vehicle(vehicle):
     nominal_scenario = short_scenario(duration_s=100.0)
     first = dict(until_s=2.0, **FAST)  # the first two steps say it

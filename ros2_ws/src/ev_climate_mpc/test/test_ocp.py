@@ -49,6 +49,7 @@ def test_lower_solution_honours_constraints(vehicle, scenario, door_obs):
     assert u[0, door] > u_prev[door]
 
 
+@pytest.mark.slow  # solves the upper OCP to convergence
 def test_upper_solution_honours_constraints(vehicle, scenario, door_obs):
     ocp = UpperOcp(vehicle, scenario, UPPER, CONVERGED)
     x0 = lumped_state(door_obs.x, vehicle)
@@ -61,6 +62,7 @@ def test_upper_solution_honours_constraints(vehicle, scenario, door_obs):
     assert np.all(np.abs(du) <= UPPER.du_max_frac * vehicle.branch_flow_max_kg_s + 1e-7)
 
 
+@pytest.mark.slow  # solves the upper OCP cold and warm
 def test_warm_start_reduces_iterations(vehicle, scenario, door_obs):
     ocp, x0, u_prev, d = _lower_problem(vehicle, scenario, door_obs,
                                         SolverOptions(plain=True))
@@ -137,6 +139,7 @@ def test_real_time_iteration_warm_start_stays_feasible(vehicle, scenario, door_o
         x, u = r.x_plan[0], r.u_plan[0]
 
 
+@pytest.mark.slow  # builds and solves both upper formulations
 def test_plain_upper_formulation_matches_fast_path(vehicle, scenario, door_obs):
     """The natural NLP (states, inputs, slacks per stage; IPOPT) and the staged fast path
     converged by SQP describe the same problem: same plan and cost."""

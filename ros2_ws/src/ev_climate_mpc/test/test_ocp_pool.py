@@ -5,6 +5,7 @@ from __future__ import annotations
 import gc
 
 import numpy as np
+import pytest
 
 from ev_climate_mpc.closed_loop import run_closed_loop
 from ev_climate_mpc.lower_ocp import LowerOcp, LowerParams
@@ -14,6 +15,7 @@ from ev_climate_mpc.upper_ocp import UpperOcp, UpperParams
 from ev_climate_testing.scenarios import FAST
 
 
+@pytest.mark.slow  # builds the OCPs of several layers
 def test_a_later_layer_takes_the_built_ocp_and_two_live_layers_never_share(vehicle, scenario) -> None:
     gc.collect()
     OCP_POOL.clear()
@@ -42,6 +44,7 @@ def test_the_key_holds_every_build_input(vehicle, scenario) -> None:
     assert base != build_key("UpperOcp", vehicle, LowerParams(), np.zeros(4), 0.1)
 
 
+@pytest.mark.slow  # two closed loops
 def test_a_run_on_reused_ocps_is_the_run_on_fresh_ones(vehicle, scenario) -> None:
     gc.collect()
     OCP_POOL.clear()
@@ -71,6 +74,7 @@ def test_the_pool_keeps_a_bounded_number_of_keys() -> None:
     assert len(pool._free) == 2 and pool.builds == 4
 
 
+@pytest.mark.slow  # the recorded QPs of a hierarchical closed loop
 def test_an_ocp_that_failed_a_solve_is_not_lent_again(vehicle, scenario) -> None:
     from ev_climate_testing.recorded_qps import recorded_qps
 

@@ -62,6 +62,7 @@ def hierarchical(vehicle):
     return _run("hierarchical", vehicle, scenario())
 
 
+@pytest.mark.slow  # two closed loops
 def test_without_a_forecast_it_is_hierarchical(vehicle) -> None:
     sc = scenario(announced=False)
     a, b = run_closed_loop("hierarchical", vehicle, sc, **FAST), run_closed_loop("hierarchical_preview", vehicle, sc, **FAST)

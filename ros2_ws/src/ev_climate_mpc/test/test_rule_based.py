@@ -33,6 +33,7 @@ def _mean_cabin(run, vehicle) -> np.ndarray:
 
 
 @pytest.mark.parametrize("battery_c, battery_first", [(18.0, False), (0.0, True)])
+@pytest.mark.slow  # closed loops
 def test_the_rule_settles_the_cabin_within_the_thermostat_band(vehicle, battery_c, battery_first):
     """Warm cabin: the thermostat brings T_cab into +-band and keeps it there, in both
     branches of eq. (6) - also when battery priority never ends (cold pack all run)."""

@@ -99,6 +99,7 @@ def test_programmatic_overrides_are_validated_too() -> None:
         make_layer("hierarchical", "upper", load_vehicle_params(), load_scenario(), upper={"alpha": 1.5})
 
 
+@pytest.mark.slow  # two closed loops
 def test_a_larger_driver_weight_protects_section_1(tmp_path) -> None:
     """Paper, sec. V: a larger alpha_1 in eq. (5) keeps the driver's section warmer.
 

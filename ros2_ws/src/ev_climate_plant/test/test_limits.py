@@ -109,6 +109,7 @@ def test_in_mild_weather_the_split_falls_back_to_the_pure_heat_loss_shares():
                                equal_temperature_split(vehicle, empty), atol=1e-9)
 
 
+@pytest.mark.slow  # thousands of projections, each also on numpy arrays
 def test_projection_is_the_numpy_bisection_to_the_last_bit() -> None:
     """The projection's float loop computes exactly what the same bisection on numpy arrays does."""
     def numpy_bisection(u, lb, ub, total):

@@ -191,6 +191,7 @@ def test_lumped_state_preserves_cabin_energy():
     assert LUMPED_DISTURBANCE.names[-1] == "m_a_total"
 
 
+@pytest.mark.slow  # builds the predictors' Jacobians
 def test_predictors_are_differentiable_everywhere_used():
     """Jacobians of the predictors' step functions are finite, also at saturations and zero flow."""
     lm, sm = LumpedModel(P), SectionModel(P)

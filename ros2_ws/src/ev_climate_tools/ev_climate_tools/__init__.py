@@ -4,5 +4,5 @@ Modules: ``case_study`` (run-case-study CLI: every controller's graph, recorded,
 ``graph`` (the nodes of one run), ``trajectory`` (a run's bag -> arrays), ``metrics``
 (door-opening metrics), ``report`` (report.md, report CLI), ``readme_tables`` (the documented results tables), ``figures``,
 ``bench`` + ``bench_graph`` (real-time benchmark), ``soak`` (long-run check), ``usage``
-(the CLI error).
+(the CLI error), ``commands`` (the table the scripts/ commands are generated from).
 """

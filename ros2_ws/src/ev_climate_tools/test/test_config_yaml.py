@@ -84,6 +84,7 @@ def test_an_anchor_without_alias_and_a_merge_of_a_plain_mapping_still_load(tmp_p
                                   ["ev_climate_tools.case_study", "--scenario"],
                                   ["ev_climate_tools.launcher", "--print-graph", "--graph"],
                                   ["ev_climate_tools.report", "no_bag", "--scenario"]])
+@pytest.mark.slow  # runs each command as a process
 def test_every_tool_refuses_the_bomb_in_one_line_exit_2(tool: list[str], tmp_path: Path) -> None:
     path = tmp_path / "bomb.yaml"
     path.write_text(BILLION_LAUGHS)

@@ -210,6 +210,7 @@ def test_end_to_end_cli(bags: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert "wrote" in capsys.readouterr().out
 
 
+@pytest.mark.slow  # loads and analyses the bags twice
 def test_same_bags_give_identical_json(bags: Path) -> None:
     docs = []
     for _ in range(2):
@@ -311,6 +312,7 @@ def test_explicit_setpoint_and_dir_name_fallback(tmp_path: Path, typestore: Type
     assert m["reductions_pct"]["door_section_drop"] == {}
 
 
+@pytest.mark.slow  # runs the command as a process
 def test_module_cli_prints_no_traceback(tmp_path: Path) -> None:
     """``python -m ev_climate_tools.report`` on a missing directory: exit 2, one line."""
     missing = tmp_path / "nope"

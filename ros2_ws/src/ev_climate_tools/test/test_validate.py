@@ -43,6 +43,7 @@ def test_validate_script_passes_and_writes_json(tmp_path):
     assert "12/12 rows inside their band" in proc.stdout
 
 
+@pytest.mark.slow  # every validation procedure
 def test_validate_exits_1_when_a_row_is_outside_its_band(tmp_path, capsys):
     """A far too small PTC heater warms up too slowly: that row fails, the command exits 1 (the
     calibrated parameters cannot do it: their plausible ranges keep every row inside its band)."""
@@ -85,6 +86,7 @@ def test_auto_heating_split_is_front_and_floor_heavy():
         section_split({"defrost": 0.5, "front floor": 0.5, "rear floor": 0.5})
 
 
+@pytest.mark.slow  # every validation procedure and three warm-ups
 def test_warm_up_ends_when_the_last_measuring_point_reaches_20c_and_the_split_sets_the_time():
     """The warm-up row is the time until the driver's seat AND the rear bench read 20 degC under
     the stated distribution: the front-heavy split leaves the front warmer; more air to the rear
@@ -101,6 +103,7 @@ def test_warm_up_ends_when_the_last_measuring_point_reaches_20c_and_the_split_se
     assert warm_up(P, outlets=rear_heavier).time_s < w.time_s < warm_up(P, outlets=rear_starved).time_s
 
 
+@pytest.mark.slow  # every validation procedure, twice
 def test_heated_air_capacity_is_only_a_lag_for_every_validation_row(monkeypatch):
     """The heated-air node carries the paper's m_a c_a (a ~7 s lag): quartering it shortens the
     warm-up by ~1 % (energy ~2 %) and moves no other row by more than 0.3 % (cabin_rhs's
@@ -129,6 +132,7 @@ def _validated_range_ends():
 
 
 @pytest.mark.parametrize("name,value", list(_validated_range_ends()))
+@pytest.mark.slow  # every validation procedure per range end
 def test_every_row_stays_in_its_band_at_the_ends_of_ranges_stated_from_it(name, value):
     """A plausible range whose reason cites scripts/validate holds every row inside its band at
     both ends (the other parameters at their defaults), so the ranges follow the procedures."""
