@@ -354,8 +354,9 @@ def report_md(plan, summary: dict[str, Any], worst: list[dict[str, Any]], df) ->
     return "\n".join(lines) + "\n"
 
 
-def _scenario_statistics_lines(summary: dict[str, Any]) -> list[str]:
-    """The reductions over sampled scenarios (bootstrap, Wilson, verdict) and per subgroup."""
+def reductions_table(summary: dict[str, Any]) -> list[str]:
+    """Markdown table of the reductions over the sampled scenarios: mean and median with their
+    bootstrap intervals, the share better with its Wilson interval, the paper's value, the verdict."""
     lines = ["| reduction | vs | N | mean [%] | 95 % CI | median [%] | 95 % CI | better in | 95 % CI | paper [%] | baseline − ours [K], mean [95 % CI] | verdict |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, per in summary["reductions"].items():
@@ -366,6 +367,12 @@ def _scenario_statistics_lines(summary: dict[str, Any]) -> list[str]:
             lines.append(f"| {name} | {key[3:]} | {d['n']} | {d['mean']:.1f} | {_fmt_ci(d['ci95_mean'])} | {d['median']:.1f} | "
                          f"{_fmt_ci(d['ci95_median'])} | {100 * d['share_better']:.0f} % | "
                          f"[{100 * sb[0]:.0f}, {100 * sb[1]:.0f}] % | {d['paper_pct']} | {_fmt_k(d.get('difference_k'))} | {d['verdict']} |")
+    return lines
+
+
+def _scenario_statistics_lines(summary: dict[str, Any]) -> list[str]:
+    """The reductions over sampled scenarios (bootstrap, Wilson, verdict) and per subgroup."""
+    lines = reductions_table(summary)
     pairs = [(name, key) for name, per in summary["reductions"].items() for key in per]
     lines += ["", "## Subgroups", "", "Mean reduction [%] with its 95 % bootstrap interval, share of scenarios where the "
               "hierarchical controller is better, N. `cabin_at_opening` separates door handling from warm-ups: "

@@ -39,3 +39,15 @@ def test_the_readme_states_the_headline_conclusions_as_generated() -> None:
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     stated = [x for x in readme.splitlines() if x.startswith("- ") and "over the documented ranges" in x]
     assert stated and all(x in _conclusion_lines() for x in stated), stated
+
+
+MONTE_CARLO = Path(__file__).resolve().parent / "data" / "mc64_summary.json"
+
+
+def test_the_sweeps_page_shows_the_generated_monte_carlo_table() -> None:
+    from ev_climate_tools.sweep_report import reductions_table
+
+    summary = json.loads(MONTE_CARLO.read_text(encoding="utf-8"))
+    assert summary["sweep"]["scenarios"] == 64 and summary["errors"] == 0 and summary["computed"] == 192
+    table = "\n".join(reductions_table(summary))
+    assert table in (ROOT / "docs" / "sweeps.md").read_text(encoding="utf-8"), f"paste into docs/sweeps.md:\n{table}"
