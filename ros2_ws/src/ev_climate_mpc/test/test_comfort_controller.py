@@ -50,6 +50,7 @@ def _exact_and_form_pmv(run, inputs: ComfortInputs, air_weight: float):
     return exact[inside], form[inside]
 
 
+@pytest.mark.slow  # a closed loop of the case study
 def test_the_operative_form_predicts_pmv_over_the_plants_trajectory(case_study_run) -> None:
     inputs = ComfortInputs()
     exact, form = _exact_and_form_pmv(case_study_run, inputs, OPERATIVE_AIR_WEIGHT)
@@ -127,6 +128,7 @@ def _run_through_the_door(vehicle, sc):
     return np.asarray(t), np.asarray(weights), np.asarray(air)
 
 
+@pytest.mark.slow  # two closed loops
 def test_a_boarding_passengers_section_is_defended_from_boarding(vehicle, scenario) -> None:
     closed = DOOR_OPEN_S + DOOR_DURATION_S
     t, weights, air = _run_through_the_door(vehicle, scenario)
