@@ -2,9 +2,10 @@
 
 - simulated seconds per wall second per worker, per controller: sweep tasks (closed loop + the
   metrics) of the bench scenario (:func:`ev_climate_tools.bench.bench_scenario`: warm cabin, door 4
-  open at 120 s for 25 s, 900 s) on a one-worker local cluster, after one warm-up task;
+  open at 120 s for 25 s, 900 s) on a one-worker local cluster, after one warm-up task per
+  controller (a worker builds its controllers and plant once and reuses them);
 - speed-up from 1 to 2 workers: the wall time of the same batch of tasks (every controller,
-  ``BATCH`` tasks) on a one-worker and on a two-worker local cluster, each warmed up first.
+  ``BATCH`` tasks) on a one-worker and on a two-worker local cluster, every worker warmed up first.
 
 Not a test: nothing is asserted; the machine's load average is reported next to the figures (on a
 shared machine the wall-clock figures fall with the load; simulated s per CPU s does not).
@@ -48,13 +49,23 @@ def bench_tasks(count_per_controller: int, tag: str) -> list[dict[str, Any]]:
     return tasks
 
 
-def _run_all(client, tasks: list[dict[str, Any]]) -> tuple[float, list[dict[str, Any]]]:
+def _run_all(client, tasks: list[dict[str, Any]], worker: str | None = None) -> tuple[float, list[dict[str, Any]]]:
+    """Run ``tasks`` (on ``worker`` only, if given): (wall time [s], result rows)."""
     from .sweep_runner import run_task
 
     started = time.perf_counter()
-    futures = [client.submit(run_task, t, key=f"bench-{t['task_id']}-{time.time_ns()}", pure=False) for t in tasks]
+    pinned = {"workers": [worker], "allow_other_workers": False} if worker else {}
+    futures = [client.submit(run_task, t, key=f"bench-{t['task_id']}-{time.time_ns()}", pure=False, **pinned)
+               for t in tasks]
     rows = client.gather(futures)
     return time.perf_counter() - started, rows
+
+
+def _warm_every_worker(client, tag: str) -> None:
+    """One task per controller on every worker: each builds its controllers and plant once (imports,
+    OCPs, generated code), as a sweep's first tasks do, so the timed batches are the steady state."""
+    for k, worker in enumerate(client.scheduler_info()["workers"]):
+        _run_all(client, bench_tasks(1, f"{tag}{k}"), worker)
 
 
 def run_bench(log=print) -> dict[str, Any]:
@@ -64,7 +75,7 @@ def run_bench(log=print) -> dict[str, Any]:
     per_worker: dict[str, Any] = {}
     client, cluster = start_client(None, 1)
     try:
-        _run_all(client, bench_tasks(1, "warm"))  # imports, CasADi code generation / cache
+        _warm_every_worker(client, "warm")
         for c in CONTROLLERS:
             tasks = [t for t in bench_tasks(REPEATS, f"tp-{c}") if t["controller"] == c]
             _wall, rows = _run_all(client, tasks)
@@ -82,7 +93,7 @@ def run_bench(log=print) -> dict[str, Any]:
         cluster.close()
     client, cluster = start_client(None, 2)
     try:
-        _run_all(client, bench_tasks(1, "warm2") * 1)
+        _warm_every_worker(client, "warm2-")
         t2, _ = _run_all(client, bench_tasks(BATCH // len(CONTROLLERS), "batch2"))
     finally:
         client.close()
