@@ -45,6 +45,8 @@ def test_every_command_s_module_has_a_main(verb: str) -> None:
 
 @pytest.mark.slow  # one process per command, each importing its tool
 def test_every_script_answers_help_with_exit_0() -> None:
+    # Set up once first: a rebuild of the workspace would speak on the first command's stderr.
+    subprocess.run([str(SCRIPTS_DIR / "setup")], capture_output=True, check=True, timeout=1800)
     for verb in sorted(COMMANDS):
         result = subprocess.run([str(SCRIPTS_DIR / verb), "--help"], capture_output=True, text=True, timeout=300)
         assert result.returncode == 0, f"scripts/{verb}: {result.stderr}"
