@@ -11,6 +11,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
+
 from ev_climate_mpc.registry import CONTROLLER_LAYERS
 from ev_climate_tools.metrics import DEFAULT_BAND_C, DEFAULT_WINDOW_S
 from ev_climate_tools.readme_tables import readme_tables
@@ -36,12 +38,13 @@ def test_committed_run_is_the_default_case_study() -> None:
     assert sorted(metrics["controllers"]) == sorted(CONTROLLER_LAYERS)
 
 
-def test_readme_headline_table_is_the_generated_one() -> None:
-    """README.md's headline table: every row of it is a row of the generated tables."""
+@pytest.mark.parametrize("header", ["| hierarchical's reduction", "| hierarchical_comfort's reduction"])
+def test_readme_headline_table_is_the_generated_one(header: str) -> None:
+    """README.md's headline tables: every row of each is a row of the generated tables."""
     tables = readme_tables(json.loads(RUN_METRICS.read_text(encoding="utf-8")),
                            DEFAULT_WINDOW_S, DEFAULT_BAND_C).splitlines()
     readme = README.read_text(encoding="utf-8").splitlines()
-    start = next(i for i, line in enumerate(readme) if line.startswith("| hierarchical's reduction"))
+    start = next(i for i, line in enumerate(readme) if line.startswith(header))
     end = next(i for i in range(start, len(readme)) if not readme[i].startswith("|"))
     rows = readme[start:end]
     assert len(rows) >= 3
