@@ -187,6 +187,10 @@ def test_a_signal_during_the_swap_is_taken_after_it(tmp_path: Path) -> None:
     result = run_python(f"""
         import os, pathlib, signal
         from ev_climate_bag.outputs import StagedDir
+        # Ctrl-C raises KeyboardInterrupt, as in a terminal, whatever this test run inherited (a
+        # background job of a non-interactive shell starts with SIGINT ignored, and a process
+        # that ignores SIGINT rightly keeps ignoring it after the swap).
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         staged = StagedDir('out', {TOOL!r})
         staged.path.mkdir()
         (staged.path / 'a.csv').write_text('new')
