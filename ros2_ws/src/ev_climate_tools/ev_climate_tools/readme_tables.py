@@ -77,6 +77,16 @@ def _reduction_cell(metrics: dict[str, Any], red: str, base: str, key: str = "re
     return ours_text if paper is None else f"{ours_text} / {paper:g} %"
 
 
+def _variant_table(metrics: dict[str, Any], name: str, key: str, compared, others: list[str],
+                   bases: list[str]) -> list[str]:
+    """A variant's reductions (``metrics[key]``) against ``others``, the paper's value beside the
+    paper's baselines: a blank line, then the table."""
+    return ["", _row([f"{name}'s reduction", *[f"vs {b}: ours" + (" / paper" if b in bases else "") for b in others]]),
+            "|" + "---|" * (len(others) + 1),
+            *[_row([REDUCTION_LABELS[red], *[_reduction_cell(metrics, red, b, key) for b in others]])
+              for red in compared]]
+
+
 def readme_tables(metrics: dict[str, Any], window_s: float, band_c: float) -> str:
     """Markdown of the documented results tables: metrics per controller, reductions vs the paper.
 
@@ -96,19 +106,9 @@ def readme_tables(metrics: dict[str, Any], window_s: float, band_c: float) -> st
                   "|" + "---|" * (len(bases) + 1)]
         lines += [_row([REDUCTION_LABELS[red], *[_reduction_cell(metrics, red, b) for b in bases]])
                   for red in REDUCED_METRICS]
-    preview_bases = [*bases, *(["hierarchical"] if "hierarchical" in ctrl else [])]
-    if PREVIEW in ctrl and "preview_reductions_pct" in metrics:
-        lines += ["", _row([f"{PREVIEW}'s reduction", *[f"vs {b}: ours" + (" / paper" if b in bases else "")
-                                                       for b in preview_bases]]),
-                  "|" + "---|" * (len(preview_bases) + 1)]
-        lines += [_row([REDUCTION_LABELS[red], *[_reduction_cell(metrics, red, b, "preview_reductions_pct")
-                                                 for b in preview_bases]])
-                  for red in REDUCED_METRICS]
-    if COMFORT in ctrl and "comfort_reductions_pct" in metrics:
-        lines += ["", _row([f"{COMFORT}'s reduction", *[f"vs {b}: ours" + (" / paper" if b in bases else "")
-                                                       for b in preview_bases]]),
-                  "|" + "---|" * (len(preview_bases) + 1)]
-        lines += [_row([REDUCTION_LABELS[red], *[_reduction_cell(metrics, red, b, "comfort_reductions_pct")
-                                                 for b in preview_bases]])
-                  for red in COMFORT_COMPARED]
+    others = [*bases, *(["hierarchical"] if "hierarchical" in ctrl else [])]
+    for name, key, compared in ((PREVIEW, "preview_reductions_pct", REDUCED_METRICS),
+                                (COMFORT, "comfort_reductions_pct", COMFORT_COMPARED)):
+        if name in ctrl and key in metrics:
+            lines += _variant_table(metrics, name, key, compared, others, bases)
     return "\n".join(lines) + "\n"
