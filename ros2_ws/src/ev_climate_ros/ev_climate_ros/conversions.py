@@ -110,23 +110,28 @@ def published_fields(sim) -> tuple[int, tuple[dict, ...]]:
 def published_messages(sim) -> tuple[CabinState, CoolantState, BatteryState, VehicleState, EnergyState]:
     """What the plant node publishes for the simulator's current step: the four state messages
     (``STATE_KINDS`` order), then the energy split (stamped with simulated time)."""
-    _ns, fields = published_fields(sim)
-    stamp = to_time(sim.t_s)
-    msgs = tuple(kind(**f) for kind, f in zip(PUBLISHED_MESSAGE_TYPES, fields))
-    for msg in msgs:
-        msg.header.stamp = stamp
-        msg.header.frame_id = FRAME_ID
-    return msgs
+    return _messages(sim, slice(None))
 
 
 def plant_messages(sim) -> tuple[CabinState, CoolantState, BatteryState, VehicleState]:
     """The four state messages of the simulator's current step (``sim``: PlantSimulator)."""
-    return published_messages(sim)[:len(STATE_KINDS)]
+    return _messages(sim, slice(len(STATE_KINDS)))
 
 
 def energy_message(sim) -> EnergyState:
     """The HVAC power split and heater heats of the simulator's current step (``sim``: PlantSimulator)."""
-    return published_messages(sim)[-1]
+    return _messages(sim, slice(len(STATE_KINDS), None))[0]
+
+
+def _messages(sim, which: slice) -> tuple:
+    """The ``which`` entries of ``published_fields`` as stamped messages (only those built)."""
+    _ns, fields = published_fields(sim)
+    stamp = to_time(sim.t_s)
+    msgs = tuple(kind(**f) for kind, f in zip(PUBLISHED_MESSAGE_TYPES[which], fields[which]))
+    for msg in msgs:
+        msg.header.stamp = stamp
+        msg.header.frame_id = FRAME_ID
+    return msgs
 
 
 def _state_vector(*, coolant_c: Sequence[float], heated_air_c: float, sections_c: Sequence[float],
